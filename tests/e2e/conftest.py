@@ -1,0 +1,162 @@
+"""End-to-end harness: start the real ``trirotor-sitl`` process on free ports.
+
+Every e2e test gets its own ports (never the defaults 14550/14540), so several suites can run
+on one machine at once. The process is the installed console script's module
+(``python -m autopilot``), started exactly as a user would start it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def free_udp_port() -> int:
+    """A UDP port that nothing on 127.0.0.1 is bound to right now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def free_udp_ports(n: int) -> list[int]:
+    socks = []
+    try:
+        for _ in range(n):
+            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            s.bind(("127.0.0.1", 0))
+            socks.append(s)
+        return [s.getsockname()[1] for s in socks]
+    finally:
+        for s in socks:
+            s.close()
+
+
+@dataclass
+class SitlProcess:
+    """A running emulator and the ports its clients should use."""
+
+    proc: subprocess.Popen
+    gcs_port: int  # the vehicle sends to 127.0.0.1:gcs_port (a client listens: udpin)
+    api_port: int  # second output, for MAVSDK (udpin://0.0.0.0:api_port)
+    listen_port: int  # the vehicle listens here (a client sends first: udpout)
+    workdir: Path
+    args: list[str] = field(default_factory=list)
+    log_path: Path | None = None
+
+    def output(self) -> str:
+        if self.log_path and self.log_path.exists():
+            return self.log_path.read_text(errors="replace")
+        return ""
+
+    def stop(self, timeout: float = 10.0) -> int | None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=5)
+        return self.proc.returncode
+
+
+def wait_heartbeat(port: int, timeout: float = 20.0, listen: bool = True):
+    """Open a pymavlink connection on ``port`` and wait for the vehicle's HEARTBEAT."""
+    from pymavlink import mavutil
+
+    url = f"udpin:127.0.0.1:{port}" if listen else f"udpout:127.0.0.1:{port}"
+    conn = mavutil.mavlink_connection(url, source_system=255, source_component=190)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if not listen:
+            conn.mav.heartbeat_send(6, 8, 0, 0, 4)  # MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID
+        msg = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.5)
+        if msg is not None and msg.get_srcComponent() == 1:
+            return conn
+    conn.close()
+    raise TimeoutError(f"no HEARTBEAT on port {port} within {timeout} s")
+
+
+def start_sitl(
+    tmp_path: Path,
+    *extra: str,
+    speedup: str = "1",
+    params_file: Path | None = None,
+    wait: bool = True,
+    gcs_port: int | None = None,
+    api_port: int | None = None,
+    listen_port: int | None = None,
+) -> SitlProcess:
+    """Start ``python -m autopilot`` with its outputs on free ports."""
+    ports = free_udp_ports(3)
+    gcs_port = gcs_port or ports[0]
+    api_port = api_port or ports[1]
+    listen_port = listen_port or ports[2]
+    workdir = tmp_path
+    workdir.mkdir(parents=True, exist_ok=True)
+    params_file = params_file or (workdir / "params.toml")
+    args = [
+        sys.executable,
+        "-m",
+        "autopilot",
+        "--out",
+        f"udp:127.0.0.1:{gcs_port}",
+        "--out",
+        f"udp:127.0.0.1:{api_port}",
+        "--listen",
+        f"udp:127.0.0.1:{listen_port}",
+        "--speedup",
+        speedup,
+        "--params",
+        str(params_file),
+        *extra,
+    ]
+    log_path = workdir / f"sitl-{gcs_port}.log"
+    log = open(log_path, "w")  # noqa: SIM115 - closed with the process
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen(
+        args, cwd=REPO, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env
+    )
+    sitl = SitlProcess(proc, gcs_port, api_port, listen_port, workdir, args, log_path)
+    if wait:
+        try:
+            conn = wait_heartbeat(listen_port, timeout=30.0, listen=False)
+            conn.close()
+        except TimeoutError:
+            sitl.stop()
+            raise RuntimeError(f"trirotor-sitl did not start:\n{sitl.output()}") from None
+    return sitl
+
+
+@pytest.fixture
+def sitl_factory(tmp_path: Path) -> Iterator:
+    """Call ``sitl_factory(*extra_args, speedup=...)`` to start emulators; all stop at teardown."""
+    started: list[SitlProcess] = []
+
+    def factory(*extra: str, sub: str | None = None, **kw) -> SitlProcess:
+        d = tmp_path / (sub or f"sitl{len(started)}")
+        s = start_sitl(d, *extra, **kw)
+        started.append(s)
+        return s
+
+    yield factory
+    for s in started:
+        with contextlib.suppress(Exception):
+            s.stop()
+
+
+@pytest.fixture
+def sitl(sitl_factory) -> SitlProcess:
+    """One emulator in real time with default settings."""
+    return sitl_factory()
