@@ -1,0 +1,388 @@
+"""The MAVLink mission protocol (upload, download, clear, set current), one transaction per peer.
+
+:class:`MissionProtocol` is the whole protocol as a pure state machine: it takes decoded
+pymavlink messages, the peer they came from and the current time, and returns the messages to
+send (each with the peer to send it to, ``None`` = every peer). No sockets, no clock of its own,
+so the unit tests drive it message by message. :class:`MissionService` adapts it to the
+router's service shape (``handle(msg, peer) -> bool``, ``tick(now_s)``).
+
+Behaviour, following https://mavlink.io/en/services/mission.html and PX4's implementation:
+
+- Only the _INT forms are sent for mission_type MISSION (MISSION_REQUEST_INT, MISSION_ITEM_INT);
+  a legacy MISSION_REQUEST is answered with a MISSION_ITEM in degrees, and an upload accepts
+  either item form.
+- Upload: MISSION_COUNT -> MISSION_REQUEST_INT 0..n-1, re-requested every ``retry_s`` of
+  silence; after ``timeout_s`` without progress the upload is cancelled
+  (MISSION_ACK OPERATION_CANCELLED). Every item is validated on arrival
+  (:func:`autopilot.mission_items.validate_item`): an item we would not execute ends the
+  upload with MAV_MISSION_UNSUPPORTED (or the specific error) and nothing is stored. The new
+  mission replaces the old one only when the last item arrived and the whole mission checked
+  out: a broken upload leaves the old mission untouched.
+- Fence and rally are not built: a download gets MISSION_COUNT 0, an upload MAV_MISSION_UNSUPPORTED,
+  a clear is accepted (there is nothing to clear).
+- Duplicates, reordering and lost frames: a duplicate item is ignored, an early item is answered
+  with a re-request of the expected one, a repeated last item after completion (our ACK was lost)
+  gets the ACK again.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass, field
+from typing import Any
+
+from pymavlink.dialects.v20 import all as mavlink
+
+from autopilot import mission_items as mi
+from autopilot.mission_items import MissionItem, MissionStore
+
+Peer = Hashable
+Outgoing = tuple[Any, Peer | None]  # (pymavlink message, peer or None = every peer)
+
+MISSION = mavlink.MAV_MISSION_TYPE_MISSION
+FENCE = mavlink.MAV_MISSION_TYPE_FENCE
+RALLY = mavlink.MAV_MISSION_TYPE_RALLY
+ALL = mavlink.MAV_MISSION_TYPE_ALL
+
+_INT_FRAMES = {mi.FRAME_GLOBAL_INT, mi.FRAME_GLOBAL_RELATIVE_ALT_INT}
+#: MISSION_ITEM (float, degrees) frames map onto their _INT twins when stored.
+_FLOAT_TO_INT_FRAME = {
+    mi.FRAME_GLOBAL: mi.FRAME_GLOBAL_INT,
+    mi.FRAME_GLOBAL_RELATIVE_ALT: mi.FRAME_GLOBAL_RELATIVE_ALT_INT,
+}
+_INT_TO_FLOAT_FRAME = {v: k for k, v in _FLOAT_TO_INT_FRAME.items()}
+
+_HANDLED = frozenset(
+    {
+        "MISSION_COUNT",
+        "MISSION_ITEM_INT",
+        "MISSION_ITEM",
+        "MISSION_REQUEST_LIST",
+        "MISSION_REQUEST_INT",
+        "MISSION_REQUEST",
+        "MISSION_ACK",
+        "MISSION_CLEAR_ALL",
+        "MISSION_SET_CURRENT",
+    }
+)
+
+
+@dataclass
+class _Upload:
+    count: int
+    started_s: float
+    items: list[MissionItem] = field(default_factory=list)
+    last_progress_s: float = 0.0
+    last_request_s: float = 0.0
+
+    @property
+    def next_seq(self) -> int:
+        return len(self.items)
+
+
+@dataclass
+class _Completed:
+    """Remembered after an upload finished, to re-ACK a client whose ACK was lost."""
+
+    count: int
+    result: int
+    at_s: float
+
+
+class MissionProtocol:
+    """Mission protocol state machine for one vehicle (see the module docstring).
+
+    ``store`` is the vehicle's mission (shared with the navigator). ``now_s`` is any monotonic
+    clock in seconds; the runtime passes wall-clock time, because the peers' own retries run on
+    the wall clock whatever the simulation speed-up. ``on_change(reason)`` is called after the
+    stored mission was replaced ("uploaded"), cleared ("cleared") or its current item set
+    ("current").
+    """
+
+    def __init__(
+        self,
+        store: MissionStore,
+        sysid: int,
+        compid: int = 1,
+        *,
+        retry_s: float = 0.25,
+        timeout_s: float = 5.0,
+        current_interval_s: float = 1.0,
+        on_change: Callable[[str], None] | None = None,
+        statustext: Callable[[int, str], None] | None = None,
+    ) -> None:
+        if not (retry_s > 0 and timeout_s > retry_s):
+            raise ValueError("need 0 < retry_s < timeout_s")
+        self.store = store
+        self.sysid = sysid
+        self.compid = compid
+        self.retry_s = retry_s
+        self.timeout_s = timeout_s
+        self.current_interval_s = current_interval_s
+        self._on_change = on_change or (lambda reason: None)
+        self._statustext = statustext or (lambda severity, text: None)
+        self._uploads: dict[Peer, _Upload] = {}
+        self._completed: dict[Peer, _Completed] = {}
+        self._downloads: dict[Peer, tuple[MissionItem, ...]] = {}
+        self._last_current: tuple[int, int, int, int] | None = None
+        self._last_current_s = -math.inf
+        self._peer_src: dict[Peer, tuple[int, int]] = {}
+
+    # ----------------------------------------------------------------------------- inbound
+    def handle(self, msg: Any, peer: Peer, now_s: float) -> list[Outgoing] | None:
+        """Process one decoded message; ``None`` if it is not a mission message for us."""
+        mtype = msg.get_type()
+        if mtype not in _HANDLED:
+            return None
+        if not self._for_us(msg):
+            return []  # a mission message for another system: ours to drop, not to answer
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        handler = getattr(self, "_on_" + mtype.lower())
+        return handler(msg, peer, src, now_s)
+
+    def tick(self, now_s: float) -> list[Outgoing]:
+        """Re-request, time out, and report progress (MISSION_CURRENT, MISSION_ITEM_REACHED)."""
+        out: list[Outgoing] = []
+        for peer, up in list(self._uploads.items()):
+            if now_s - up.last_progress_s >= self.timeout_s:
+                del self._uploads[peer]
+                self._statustext(4, f"Mission upload timed out at item {up.next_seq}/{up.count}")
+                out.append((self._ack(peer, mi.MISSION_OPERATION_CANCELLED, MISSION), peer))
+            elif now_s - up.last_request_s >= self.retry_s:
+                up.last_request_s = now_s
+                out.append((self._request(peer, up.next_seq), peer))
+        for peer in [p for p, c in self._completed.items() if now_s - c.at_s > self.timeout_s]:
+            del self._completed[peer]
+        while self.store.reached:
+            out.append((mavlink.MAVLink_mission_item_reached_message(self.store.reached[0]), None))
+            self.store.reached.popleft()
+        key = self._current_key()
+        if key != self._last_current or now_s - self._last_current_s >= self.current_interval_s:
+            self._last_current = key
+            self._last_current_s = now_s
+            out.append((self.mission_current(), None))
+        return out
+
+    # ----------------------------------------------------------------------------- helpers
+    def _for_us(self, msg: Any) -> bool:
+        ts = getattr(msg, "target_system", 0)
+        tc = getattr(msg, "target_component", 0)
+        return ts in (0, self.sysid) and tc in (0, self.compid)
+
+    def _remember(self, peer: Peer, src: tuple[int, int]) -> None:
+        """Answers go back to the (system, component) that spoke from this peer address."""
+        self._peer_src[peer] = src
+
+    def _target(self, peer: Peer) -> tuple[int, int]:
+        return self._peer_src.get(peer, (0, 0))
+
+    def _ack(self, peer: Peer, result: int, mission_type: int) -> Any:
+        ts, tc = self._target(peer)
+        return mavlink.MAVLink_mission_ack_message(ts, tc, result, mission_type)
+
+    def _request(self, peer: Peer, seq: int) -> Any:
+        ts, tc = self._target(peer)
+        return mavlink.MAVLink_mission_request_int_message(ts, tc, seq, MISSION)
+
+    def _current_key(self) -> tuple[int, int, int, int]:
+        s = self.store
+        return (s.current, len(s.items), s.state, s.mission_mode)
+
+    def mission_current(self) -> Any:
+        """MISSION_CURRENT for the stored mission (seq, total, mission_state, mission_mode)."""
+        s = self.store
+        seq = s.current if s.items else 0
+        return mavlink.MAVLink_mission_current_message(seq, len(s.items), s.state, s.mission_mode)
+
+    def _item_message(self, peer: Peer, item: MissionItem, as_int: bool) -> Any:
+        ts, tc = self._target(peer)
+        current = 1 if item.seq == self.store.current else 0
+        if as_int:
+            return mavlink.MAVLink_mission_item_int_message(
+                ts, tc, item.seq, item.frame, item.command, current, item.autocontinue,
+                item.param1, item.param2, item.param3, item.param4, item.x, item.y, item.z,
+                MISSION,
+            )  # fmt: skip
+        frame = _INT_TO_FLOAT_FRAME.get(item.frame, item.frame)
+        return mavlink.MAVLink_mission_item_message(
+            ts, tc, item.seq, frame, item.command, current, item.autocontinue,
+            item.param1, item.param2, item.param3, item.param4,
+            item.lat_deg, item.lon_deg, item.z, MISSION,
+        )  # fmt: skip
+
+    @staticmethod
+    def _decode_item(msg: Any) -> MissionItem | int:
+        """A MissionItem from MISSION_ITEM_INT or MISSION_ITEM, or a MAV_MISSION_RESULT error."""
+        frame = int(msg.frame)
+        if msg.get_type() == "MISSION_ITEM":
+            # Legacy float form: degrees; NaN or out-of-range coordinates are refused here.
+            if frame in _FLOAT_TO_INT_FRAME:
+                if not (math.isfinite(msg.x) and abs(msg.x) <= 90.0):
+                    return mi.MISSION_INVALID_PARAM5_X
+                if not (math.isfinite(msg.y) and abs(msg.y) <= 180.0):
+                    return mi.MISSION_INVALID_PARAM6_Y
+                x, y = round(msg.x * 1e7), round(msg.y * 1e7)
+                frame = _FLOAT_TO_INT_FRAME[frame]
+            else:
+                x = y = 0
+        else:
+            x, y = int(msg.x), int(msg.y)
+            if frame in _FLOAT_TO_INT_FRAME:
+                # MISSION_ITEM_INT in a float frame still carries degE7: store it as _INT.
+                frame = _FLOAT_TO_INT_FRAME[frame]
+        return MissionItem(
+            seq=int(msg.seq),
+            frame=frame,
+            command=int(msg.command),
+            current=int(msg.current),
+            autocontinue=int(msg.autocontinue),
+            param1=float(msg.param1),
+            param2=float(msg.param2),
+            param3=float(msg.param3),
+            param4=float(msg.param4),
+            x=x,
+            y=y,
+            z=float(msg.z),
+        )
+
+    # ----------------------------------------------------------------------------- upload
+    def _on_mission_count(self, msg, peer, src, now_s) -> list[Outgoing]:
+        self._remember(peer, src)
+        mtype = getattr(msg, "mission_type", MISSION)
+        if mtype in (FENCE, RALLY):
+            return [(self._ack(peer, mi.MISSION_UNSUPPORTED, mtype), peer)]
+        if mtype != MISSION:
+            return [(self._ack(peer, mi.MISSION_INVALID, mtype), peer)]
+        count = int(msg.count)
+        up = self._uploads.get(peer)
+        if up is not None and up.count == count:
+            # The same MISSION_COUNT again (a client retry or a duplicated frame): keep going.
+            up.last_request_s = now_s
+            return [(self._request(peer, up.next_seq), peer)]
+        if count > mi.MAX_ITEMS:
+            self._uploads.pop(peer, None)
+            return [(self._ack(peer, mi.MISSION_NO_SPACE, MISSION), peer)]
+        if count == 0:
+            self._uploads.pop(peer, None)
+            self.store.clear()
+            self._completed[peer] = _Completed(0, mi.MISSION_ACCEPTED, now_s)
+            self._on_change("cleared")
+            return [(self._ack(peer, mi.MISSION_ACCEPTED, MISSION), peer)]
+        self._uploads[peer] = _Upload(count, now_s, last_progress_s=now_s, last_request_s=now_s)
+        self._completed.pop(peer, None)
+        return [(self._request(peer, 0), peer)]
+
+    def _on_mission_item_int(self, msg, peer, src, now_s) -> list[Outgoing]:
+        return self._on_item(msg, peer, src, now_s)
+
+    def _on_mission_item(self, msg, peer, src, now_s) -> list[Outgoing]:
+        return self._on_item(msg, peer, src, now_s)
+
+    def _on_item(self, msg, peer, src, now_s) -> list[Outgoing]:
+        self._remember(peer, src)
+        mtype = getattr(msg, "mission_type", MISSION)
+        up = self._uploads.get(peer)
+        if up is None or mtype != MISSION:
+            done = self._completed.get(peer)
+            if up is None and done is not None and int(msg.seq) == done.count - 1:
+                return [(self._ack(peer, done.result, MISSION), peer)]  # our ACK was lost
+            return []  # an item nobody asked for: drop it
+        seq = int(msg.seq)
+        if seq < up.next_seq:
+            return []  # duplicate of an item we already have
+        if seq > up.next_seq:
+            up.last_request_s = now_s
+            return [(self._request(peer, up.next_seq), peer)]  # early: ask for the missing one
+        item = self._decode_item(msg)
+        result = item if isinstance(item, int) else mi.validate_item(item, up.count)
+        if result != mi.MISSION_ACCEPTED:
+            return self._fail(peer, up, result, seq, now_s)
+        up.items.append(item)  # type: ignore[arg-type]
+        up.last_progress_s = up.last_request_s = now_s
+        if up.next_seq < up.count:
+            return [(self._request(peer, up.next_seq), peer)]
+        result, bad = mi.validate_mission(up.items)
+        if result != mi.MISSION_ACCEPTED:
+            return self._fail(peer, up, result, bad, now_s)
+        del self._uploads[peer]
+        self.store.replace(up.items)
+        self._completed[peer] = _Completed(up.count, mi.MISSION_ACCEPTED, now_s)
+        self._downloads.clear()  # snapshots of the old mission are stale now
+        self._on_change("uploaded")
+        self._statustext(6, f"Mission accepted: {up.count} items")
+        return [(self._ack(peer, mi.MISSION_ACCEPTED, MISSION), peer)]
+
+    def _fail(self, peer, up: _Upload, result: int, seq: int, now_s: float) -> list[Outgoing]:
+        del self._uploads[peer]
+        self._completed[peer] = _Completed(up.count, result, now_s)
+        name = mavlink.enums["MAV_MISSION_RESULT"][result].name
+        self._statustext(4, f"Mission item {seq} rejected: {name}; old mission kept")
+        return [(self._ack(peer, result, MISSION), peer)]
+
+    # ----------------------------------------------------------------------------- download
+    def _on_mission_request_list(self, msg, peer, src, now_s) -> list[Outgoing]:
+        self._remember(peer, src)
+        mtype = getattr(msg, "mission_type", MISSION)
+        ts, tc = src
+        if mtype in (FENCE, RALLY):
+            return [(mavlink.MAVLink_mission_count_message(ts, tc, 0, mtype), peer)]
+        if mtype != MISSION:
+            return [(self._ack(peer, mi.MISSION_INVALID, mtype), peer)]
+        self._downloads[peer] = self.store.items
+        n = len(self.store.items)
+        return [(mavlink.MAVLink_mission_count_message(ts, tc, n, MISSION), peer)]
+
+    def _on_mission_request_int(self, msg, peer, src, now_s) -> list[Outgoing]:
+        return self._on_request(msg, peer, src, as_int=True)
+
+    def _on_mission_request(self, msg, peer, src, now_s) -> list[Outgoing]:
+        return self._on_request(msg, peer, src, as_int=False)
+
+    def _on_request(self, msg, peer, src, as_int: bool) -> list[Outgoing]:
+        self._remember(peer, src)
+        mtype = getattr(msg, "mission_type", MISSION)
+        if mtype != MISSION:
+            return [(self._ack(peer, mi.MISSION_INVALID_SEQUENCE, mtype), peer)]
+        if peer in self._uploads:
+            return []  # a request from the peer we are uploading from makes no sense: ignore
+        items = self._downloads.get(peer, self.store.items)
+        seq = int(msg.seq)
+        if not 0 <= seq < len(items):
+            return [(self._ack(peer, mi.MISSION_INVALID_SEQUENCE, MISSION), peer)]
+        return [(self._item_message(peer, items[seq], as_int), peer)]
+
+    def _on_mission_ack(self, msg, peer, src, now_s) -> list[Outgoing]:
+        self._downloads.pop(peer, None)
+        up = self._uploads.get(peer)
+        if up is not None and int(msg.type) != mi.MISSION_ACCEPTED:
+            # The client cancelled its own upload (e.g. MAVSDK's cancel_mission_upload).
+            del self._uploads[peer]
+            self._statustext(4, "Mission upload cancelled by the ground station; old mission kept")
+        return []
+
+    # ----------------------------------------------------------------------------- clear, current
+    def _on_mission_clear_all(self, msg, peer, src, now_s) -> list[Outgoing]:
+        self._remember(peer, src)
+        mtype = getattr(msg, "mission_type", MISSION)
+        if mtype in (MISSION, ALL):
+            self.store.clear()
+            self._downloads.clear()
+            self._on_change("cleared")
+            return [(self._ack(peer, mi.MISSION_ACCEPTED, mtype), peer)]
+        if mtype in (FENCE, RALLY):
+            return [(self._ack(peer, mi.MISSION_ACCEPTED, mtype), peer)]  # nothing stored
+        return [(self._ack(peer, mi.MISSION_INVALID, mtype), peer)]
+
+    def _on_mission_set_current(self, msg, peer, src, now_s) -> list[Outgoing]:
+        self._remember(peer, src)
+        return self.set_current(int(msg.seq))
+
+    def set_current(self, seq: int) -> list[Outgoing]:
+        """Make ``seq`` the current item (also used by MAV_CMD_DO_SET_MISSION_CURRENT)."""
+        if not self.store.set_current(seq):
+            self._statustext(4, f"Mission item {seq} does not exist ({len(self.store.items)})")
+            return [(self.mission_current(), None)]
+        self._on_change("current")
+        self._last_current = self._current_key()
+        return [(self.mission_current(), None)]
