@@ -29,8 +29,19 @@ def wire(msg, src=(255, 190)):
     return out[0]
 
 
-def item_int(seq, cmd=mi.NAV_WAYPOINT, *, frame=mi.FRAME_GLOBAL_RELATIVE_ALT_INT, p1=0.0,
-             p2=0.0, x=None, y=None, z=10.0, mission_type=0, target=(1, 1)):  # fmt: skip
+def item_int(
+    seq,
+    cmd=mi.NAV_WAYPOINT,
+    *,
+    frame=mi.FRAME_GLOBAL_RELATIVE_ALT_INT,
+    p1=0.0,
+    p2=0.0,
+    x=None,
+    y=None,
+    z=10.0,
+    mission_type=0,
+    target=(1, 1),
+):
     x = LAT0 + 1000 * seq if x is None else x
     y = LON0 + 1000 * seq if y is None else y
     return mavlink.MAVLink_mission_item_int_message(
@@ -65,7 +76,7 @@ class Harness:
     def upload(self, items, peer="A", src=(255, 190)):
         out = self.send(count(len(items)), peer, src)
         for it in items:
-            (req, to), = out  # fmt: skip
+            ((req, to),) = out
             assert req.get_type() == "MISSION_REQUEST_INT" and to == peer
             assert req.seq == it.seq
             out = self.send(it, peer, src)
@@ -94,23 +105,33 @@ def test_download_round_trip_int_and_legacy_forms():
     h = Harness()
     items = [item_int(0), item_int(1, mi.NAV_LOITER_TIME, p1=5.0), item_int(2, mi.NAV_LAND)]
     h.upload(items)
-    c = only(h.send(mavlink.MAVLink_mission_request_list_message(1, 1, 0), peer="B"),
-             "MISSION_COUNT")  # fmt: skip
+    c = only(
+        h.send(mavlink.MAVLink_mission_request_list_message(1, 1, 0), peer="B"), "MISSION_COUNT"
+    )
     assert c.count == 3 and c.mission_type == 0
     for seq in range(3):
-        m = only(h.send(mavlink.MAVLink_mission_request_int_message(1, 1, seq, 0), peer="B"),
-                 "MISSION_ITEM_INT")  # fmt: skip
+        m = only(
+            h.send(mavlink.MAVLink_mission_request_int_message(1, 1, seq, 0), peer="B"),
+            "MISSION_ITEM_INT",
+        )
         sent = items[seq]
-        assert (m.seq, m.command, m.frame, m.x, m.y) == (seq, sent.command, sent.frame, sent.x,
-                                                         sent.y)  # fmt: skip
+        assert (m.seq, m.command, m.frame, m.x, m.y) == (
+            seq,
+            sent.command,
+            sent.frame,
+            sent.x,
+            sent.y,
+        )
         assert m.z == pytest.approx(sent.z) and m.param1 == pytest.approx(sent.param1)
         assert m.current == (1 if seq == 0 else 0)
-    legacy = only(h.send(mavlink.MAVLink_mission_request_message(1, 1, 1, 0), peer="B"),
-                  "MISSION_ITEM")  # fmt: skip
+    legacy = only(
+        h.send(mavlink.MAVLink_mission_request_message(1, 1, 1, 0), peer="B"), "MISSION_ITEM"
+    )
     assert legacy.frame == mi.FRAME_GLOBAL_RELATIVE_ALT
     assert legacy.x == pytest.approx((LAT0 + 1000) * 1e-7, abs=1e-6)
-    bad = only(h.send(mavlink.MAVLink_mission_request_int_message(1, 1, 3, 0), peer="B"),
-               "MISSION_ACK")  # fmt: skip
+    bad = only(
+        h.send(mavlink.MAVLink_mission_request_int_message(1, 1, 3, 0), peer="B"), "MISSION_ACK"
+    )
     assert bad.type == mi.MISSION_INVALID_SEQUENCE
 
 
@@ -137,12 +158,18 @@ def test_unsupported_item_is_refused_at_upload_and_old_mission_kept():
         (item_int(0, z=math.nan), mi.MISSION_INVALID_PARAM7),
         (item_int(0, x=0, y=0), mi.MISSION_INVALID_PARAM5_X),  # a waypoint on Null Island
         (item_int(0, p1=-1.0), mi.MISSION_INVALID_PARAM1),  # negative hold time
-        (item_int(0, mi.DO_JUMP, frame=mi.FRAME_MISSION, p1=5.0, p2=1.0),
-         mi.MISSION_INVALID_PARAM1),  # jump beyond the mission  # fmt: skip
-        (item_int(0, mi.DO_JUMP, frame=mi.FRAME_MISSION, p1=0.0, p2=1.0),
-         mi.MISSION_INVALID_PARAM1),  # jump onto itself  # fmt: skip
-        (item_int(0, mi.DO_CHANGE_SPEED, frame=mi.FRAME_MISSION, p2=math.nan),
-         mi.MISSION_INVALID_PARAM2),  # fmt: skip
+        (
+            item_int(0, mi.DO_JUMP, frame=mi.FRAME_MISSION, p1=5.0, p2=1.0),
+            mi.MISSION_INVALID_PARAM1,
+        ),
+        (
+            item_int(0, mi.DO_JUMP, frame=mi.FRAME_MISSION, p1=0.0, p2=1.0),
+            mi.MISSION_INVALID_PARAM1,
+        ),
+        (
+            item_int(0, mi.DO_CHANGE_SPEED, frame=mi.FRAME_MISSION, p2=math.nan),
+            mi.MISSION_INVALID_PARAM2,
+        ),
         (item_int(0, mi.NAV_LOITER_TIME, p1=math.nan), mi.MISSION_INVALID_PARAM1),
     ],
 )
@@ -207,8 +234,7 @@ def test_two_peers_upload_interleaved_each_atomic():
 def test_fence_and_rally_are_answered_honestly():
     h = Harness()
     for mtype in (mavlink.MAV_MISSION_TYPE_FENCE, mavlink.MAV_MISSION_TYPE_RALLY):
-        c = only(h.send(mavlink.MAVLink_mission_request_list_message(1, 1, mtype)),
-                 "MISSION_COUNT")  # fmt: skip
+        c = only(h.send(mavlink.MAVLink_mission_request_list_message(1, 1, mtype)), "MISSION_COUNT")
         assert (c.count, c.mission_type) == (0, mtype)
         ack = only(h.send(count(3, mission_type=mtype)), "MISSION_ACK")
         assert (ack.type, ack.mission_type) == (mi.MISSION_UNSUPPORTED, mtype)
