@@ -1,0 +1,250 @@
+"""The two four-channel controllers behind one interface: ``fhybrid`` and ``arst``.
+
+Both take the measured outputs ``y = (phi, theta, psi [rad], h [m])`` and references ``uc``
+(same units) once per sample and return ``u = (L, M, N [N m], dF [N, up-positive])``. They are
+pure discrete-time systems: no clock, no I/O; ``step`` is one sample of ``ControlDesign.ts_s``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+import numpy as np
+
+from autopilot.control import kernels as K
+from autopilot.control.design import CHANNELS, ControlDesign
+from autopilot.control.fuzzy import FuzzySurface, load_surface
+
+DEG = 180.0 / math.pi
+
+
+class Controller(Protocol):
+    """Interface shared by every four-channel controller."""
+
+    name: str
+    design: ControlDesign
+
+    def reset(self, y0, uc0=None) -> None: ...
+    def reset_channel(self, c: int, y0: float, uc0: float = 0.0) -> None: ...
+    def step(self, y, uc) -> np.ndarray: ...
+    def internals(self) -> dict[str, float]: ...
+
+
+def _vec4(v, what: str) -> np.ndarray:
+    a = np.asarray(v, dtype=float)
+    if a.shape != (4,):
+        raise ValueError(f"{what} must have 4 entries (phi, theta, psi, h), got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{what} must be finite, got {a.tolist()}")
+    return a
+
+
+class FHybridController:
+    """F-Hybrid: RST pole placement + normalised MIT-rule MRAC + Mamdani supervisor.
+
+    ``theta = (r0, r1, s0, s1, s2, t0, t1)`` per channel starts at the nominal design and
+    adapts against the nominal closed loop (the reference model); G_R, G_S, G_T scale the
+    adaptation rates (CONTROL_SPEC §2). The projection keeps each coefficient within
+    ``adapt_band`` of nominal (t1, nominally 0, within ``adapt_band * |t0|``) and refuses any
+    step after which the design closed loop has a root outside ``design.radius``.
+    """
+
+    name = "fhybrid"
+
+    def __init__(self, design: ControlDesign, surface: FuzzySurface | None = None):
+        self.design = design
+        self.surface = surface if surface is not None else load_surface()
+        n = len(CHANNELS)
+        cp = np.zeros((n, K.FH_NCP))
+        band = design.adapt_band
+        for c, ch in enumerate(design.channels):
+            cp[c, K.FH_A : K.FH_A + 3] = ch.A[1:]
+            cp[c, K.FH_B : K.FH_B + 3] = ch.B
+            cp[c, K.FH_D : K.FH_D + 5] = ch.Ac[1:]
+            cp[c, K.FH_M : K.FH_M + 4] = ch.Am[1:]
+            cp[c, K.FH_A0] = ch.A0[1]
+            th = ch.theta
+            cp[c, K.FH_THN : K.FH_THN + 7] = th
+            width = band * np.abs(th)
+            width[6] = band * abs(th[5])  # t1 is nominally 0: bound it relative to t0
+            cp[c, K.FH_LO : K.FH_LO + 7] = th - width
+            cp[c, K.FH_HI : K.FH_HI + 7] = th + width
+            cp[c, K.FH_WRAP] = 1.0 if ch.name == "psi" else 0.0
+            cp[c, K.FH_FSC] = 1.0 if ch.name == "h" else DEG
+        self._cp = cp
+        self._x = np.zeros((n, K.FX_NX))
+        self._u = np.zeros(n)
+        self._args = (
+            self.surface.gains,
+            self.surface.e0,
+            self.surface.e_step,
+            self.surface.d0,
+            self.surface.d_step,
+            design.ts_s,
+            design.adapt_norm,
+            design.radius,
+            design.fuzzy == "rates",
+            design.adapt_gain,
+        )
+        self.reset(np.zeros(n))
+
+    def reset(self, y0, uc0=None) -> None:
+        """Start from rest at ``y0``: histories held at y = y0, u = 0, uc = uc0 (default 0);
+        filters at the matching equilibrium."""
+        y0 = _vec4(y0, "y0")
+        uc0 = np.zeros(4) if uc0 is None else _vec4(uc0, "uc0")
+        for c in range(len(CHANNELS)):
+            self.reset_channel(c, float(y0[c]), float(uc0[c]))
+
+    def reset_channel(self, c: int, y0: float, uc0: float = 0.0) -> None:
+        """Reset channel ``c`` (index into CHANNELS) alone, as :meth:`reset` does."""
+        if not (math.isfinite(y0) and math.isfinite(uc0)):
+            raise ValueError(f"reset values must be finite, got y0={y0}, uc0={uc0}")
+        ch = self.design.channels[c]
+        row = self._x[c]
+        row[:] = 0.0
+        row[K.FX_TH : K.FX_TH + 7] = ch.theta
+        row[K.FX_YH : K.FX_YH + 2] = y0
+        row[K.FX_CH : K.FX_CH + 2] = uc0
+        row[K.FX_YMH : K.FX_YMH + 3] = y0
+        row[K.FX_ZY : K.FX_ZY + 5] = y0 / float(np.sum(ch.Ac))
+        row[K.FX_ZC : K.FX_ZC + 4] = uc0 / float(np.sum(ch.Am))
+        row[K.FX_EPREV] = (uc0 - y0) * self._cp[c, K.FH_FSC]
+        row[K.FX_YPREV] = y0
+        row[K.FX_YM] = y0
+        # The first fuzzy gains are the supervisor's answer at the starting error (de = 0).
+        g = np.empty(3)
+        s = self.surface
+        K.lookup_gains(s.gains, s.e0, s.e_step, s.d0, s.d_step, row[K.FX_EPREV], 0.0, g)
+        row[K.FX_G : K.FX_G + 3] = g
+
+    def step(self, y, uc) -> np.ndarray:
+        """One sample: returns ``u`` (a view reused between calls; copy it to keep it)."""
+        ok = K.fhybrid_step(self._cp, self._x, y, uc, *self._args, self._u)
+        if not ok:
+            raise ValueError(f"controller input not finite: y={list(y)}, uc={list(uc)}")
+        return self._u
+
+    def internals(self) -> dict[str, float]:
+        """Adaptive parameters, fuzzy gains and errors per channel, e.g. ``phi.r0``."""
+        out: dict[str, float] = {}
+        names = ("r0", "r1", "s0", "s1", "s2", "t0", "t1")
+        for c, ch in enumerate(CHANNELS):
+            row = self._x[c]
+            for i, nm in enumerate(names):
+                out[f"{ch}.{nm}"] = float(row[K.FX_TH + i])
+            out[f"{ch}.G_R"] = float(row[K.FX_G])
+            out[f"{ch}.G_S"] = float(row[K.FX_G + 1])
+            out[f"{ch}.G_T"] = float(row[K.FX_G + 2])
+            out[f"{ch}.e_mit"] = float(row[K.FX_E])
+            out[f"{ch}.ym"] = float(row[K.FX_YM])
+            out[f"{ch}.rejected"] = float(row[K.FX_REJ])
+        return out
+
+    def sensitivities(self) -> np.ndarray:
+        """The last sensitivity vectors ``d y / d theta`` (4 x 7), as used by the MIT step."""
+        return self._x[:, K.FX_PHI : K.FX_PHI + 7].copy()
+
+    def parameters(self) -> np.ndarray:
+        """Current ``theta`` (4 x 7)."""
+        return self._x[:, K.FX_TH : K.FX_TH + 7].copy()
+
+
+class ARSTController:
+    """Adaptive RST of ref [20] as an indirect self-tuning regulator (CONTROL_SPEC §3).
+
+    RLS (forgetting, dead zone, trace cap) estimates ``A, B`` of every channel from the same
+    starting model as F-Hybrid; the Diophantine is re-solved each step with the same ``Am``
+    and ``A0``; ``t0 = Am(1) / B_hat(1)``. No MIT rule, no fuzzy layer.
+    """
+
+    name = "arst"
+
+    def __init__(self, design: ControlDesign):
+        self.design = design
+        n = len(CHANNELS)
+        cp = np.zeros((n, K.AR_NCP))
+        for c, ch in enumerate(design.channels):
+            cp[c, K.AR_D : K.AR_D + 5] = ch.Ac[1:]
+            cp[c, K.AR_AM1] = float(np.sum(ch.Am))
+            cp[c, K.AR_A0] = ch.A0[1]
+            cp[c, K.AR_AFIX : K.AR_AFIX + 3] = ch.A[1:]
+            cp[c, K.AR_WRAP] = 1.0 if ch.name == "psi" else 0.0
+        self._cp = cp
+        self._x = np.zeros((n, K.AX_NX))
+        self._u = np.zeros(n)
+        self._args = (
+            design.rls_forgetting,
+            design.rls_dead_zone,
+            design.rls_trace_max,
+            design.rls_structured,
+        )
+        self.reset(np.zeros(n))
+
+    def reset(self, y0, uc0=None) -> None:
+        """Start from rest at ``y0`` with the design model as the first estimate, P = P0 I."""
+        y0 = _vec4(y0, "y0")
+        uc0 = np.zeros(4) if uc0 is None else _vec4(uc0, "uc0")
+        for c in range(len(CHANNELS)):
+            self.reset_channel(c, float(y0[c]), float(uc0[c]))
+
+    def reset_channel(self, c: int, y0: float, uc0: float = 0.0) -> None:
+        """Reset channel ``c`` (index into CHANNELS) alone, as :meth:`reset` does."""
+        if not (math.isfinite(y0) and math.isfinite(uc0)):
+            raise ValueError(f"reset values must be finite, got y0={y0}, uc0={uc0}")
+        ch = self.design.channels[c]
+        row = self._x[c]
+        row[:] = 0.0
+        row[K.AX_TH : K.AX_TH + 3] = ch.A[1:]
+        row[K.AX_TH + 3 : K.AX_TH + 6] = ch.B
+        p0 = np.zeros((6, 6))
+        first = 3 if self.design.rls_structured else 0
+        for i in range(first, 6):
+            p0[i, i] = self.design.rls_p0
+        row[K.AX_P : K.AX_P + 36] = p0.ravel()
+        row[K.AX_RS : K.AX_RS + 7] = ch.theta
+        row[K.AX_YH : K.AX_YH + 3] = y0
+        row[K.AX_CH : K.AX_CH + 2] = uc0
+        row[K.AX_YPREV] = y0
+
+    def step(self, y, uc) -> np.ndarray:
+        """One sample: returns ``u`` (a view reused between calls; copy it to keep it)."""
+        ok = K.arst_step(self._cp, self._x, y, uc, *self._args, self._u)
+        if not ok:
+            raise ValueError(f"controller input not finite: y={list(y)}, uc={list(uc)}")
+        return self._u
+
+    def internals(self) -> dict[str, float]:
+        """Estimates ``a1..b2``, the controller in use and the last prediction error."""
+        out: dict[str, float] = {}
+        est = ("a1", "a2", "a3", "b0", "b1", "b2")
+        names = ("r0", "r1", "s0", "s1", "s2", "t0", "t1")
+        for c, ch in enumerate(CHANNELS):
+            row = self._x[c]
+            for i, nm in enumerate(est):
+                out[f"{ch}.{nm}"] = float(row[K.AX_TH + i])
+            for i, nm in enumerate(names):
+                out[f"{ch}.{nm}"] = float(row[K.AX_RS + i])
+            out[f"{ch}.eps"] = float(row[K.AX_EPS])
+            out[f"{ch}.cond"] = float(row[K.AX_COND])
+            out[f"{ch}.kept"] = float(row[K.AX_KEPT])
+        return out
+
+    def estimates(self) -> np.ndarray:
+        """Current ``(a1, a2, a3, b0, b1, b2)`` per channel (4 x 6)."""
+        return self._x[:, K.AX_TH : K.AX_TH + 6].copy()
+
+
+CONTROLLERS = {"fhybrid": FHybridController, "arst": ARSTController}
+
+
+def make_controller(name: str, design: ControlDesign) -> FHybridController | ARSTController:
+    """The controller called ``name`` (``"fhybrid"`` or ``"arst"``) for ``design``."""
+    try:
+        cls = CONTROLLERS[name]
+    except KeyError:
+        raise ValueError(
+            f"unknown controller {name!r}; choose from {sorted(CONTROLLERS)}"
+        ) from None
+    return cls(design)

@@ -1,0 +1,221 @@
+"""Named design parameters and the nominal RST design of each channel (CONTROL_SPEC §2).
+
+Four channels share one structure: roll ``phi``, pitch ``theta``, yaw ``psi`` (input torque
+[N m], output angle [rad]) and altitude ``h`` (input thrust change [N], up-positive, output
+height [m], up-positive).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+import numpy as np
+
+from autopilot.control.polynomials import (
+    DesignError,
+    closed_loop_poles,
+    desired_polynomials,
+    literal_axis_model,
+    solve_diophantine,
+    zoh_axis_model,
+)
+
+CHANNELS = ("phi", "theta", "psi", "h")
+Model = Literal["zoh", "paper_literal"]
+
+
+@dataclass(frozen=True)
+class ChannelDesign:
+    """Design of one channel: model, desired poles and the resulting nominal RST.
+
+    Polynomials are in ``q``, highest power first. ``T = (t0 q + t1) A0``.
+    """
+
+    name: str
+    gain_k: float
+    """Plant gain K = 1/I [1/(kg m^2)] or 1/m [1/kg]."""
+    A: np.ndarray
+    B: np.ndarray
+    Am: np.ndarray
+    A0: np.ndarray
+    R: np.ndarray
+    S: np.ndarray
+    t0: float
+    t1: float
+
+    @property
+    def Ac(self) -> np.ndarray:
+        """Designed characteristic polynomial ``A0 Am`` (deg 5)."""
+        return np.polymul(self.A0, self.Am)
+
+    @property
+    def T(self) -> np.ndarray:
+        return np.polymul([self.t0, self.t1], self.A0)
+
+    @property
+    def theta(self) -> np.ndarray:
+        """Nominal adaptive parameter vector ``(r0, r1, s0, s1, s2, t0, t1)``."""
+        return np.array([self.R[1], self.R[2], *self.S, self.t0, self.t1])
+
+    def poles(self) -> np.ndarray:
+        return closed_loop_poles(self.A, self.B, self.R, self.S)
+
+
+def design_channel(
+    name: str,
+    gain_k: float,
+    tau_m_s: float,
+    ts_s: float,
+    poles_rad_s: tuple[float, ...],
+    observer_rad_s: float | None,
+    model: Model = "zoh",
+) -> ChannelDesign:
+    """Pole-placement RST for one channel (Diophantine via the Sylvester system)."""
+    if model == "zoh":
+        A, B = zoh_axis_model(gain_k, tau_m_s, ts_s)
+    elif model == "paper_literal":
+        A, B = literal_axis_model(gain_k, ts_s)
+    else:
+        raise DesignError(f"unknown design model {model!r} (use 'zoh' or 'paper_literal')")
+    Am, A0 = desired_polynomials(poles_rad_s, observer_rad_s, ts_s)
+    R, S = solve_diophantine(A, B, np.polymul(A0, Am))
+    b1 = float(np.sum(B))
+    if abs(b1) < 1e-300:
+        raise DesignError(f"{name}: B(1) = 0, no DC gain to track with")
+    t0 = float(np.sum(Am)) / b1  # unit DC gain of y/uc = B (t0 q + t1) / Am
+    return ChannelDesign(name, float(gain_k), A, B, Am, A0, R, S, t0, 0.0)
+
+
+@dataclass(frozen=True)
+class ControlDesign:
+    """Everything the controllers need, with the reasons for the defaults in CONTROL_SPEC §2-3.
+
+    Build it with :meth:`from_vehicle` (or :meth:`from_sim_params`); the channels are designed
+    at construction and ``channels[i]`` follows :data:`CHANNELS`.
+    """
+
+    ts_s: float
+    mass_kg: float
+    inertia_kg_m2: tuple[float, float, float]
+    tau_m_s: float
+    poles_rad_s: tuple[float, float, float, float]
+    observer_rad_s: float | None
+    model: Model = "zoh"
+    gravity_m_s2: float = 9.80665
+    # MIT rule (F-Hybrid)
+    adapt_gain: float = 1.0
+    """g0: base MIT adaptation gain; the fuzzy supervisor scales it by G/G_nominal."""
+    adapt_norm: float = 1e-4
+    """alpha_n of the normalised update ``phi / (alpha_n + phi' phi)``."""
+    adapt_band: float = 0.5
+    """Projection: each coefficient stays within +-adapt_band * |nominal|."""
+    stability_radius: float | None = None
+    """Projection rejects a step whose design closed loop has a root with modulus >= this;
+    None = 0.95 at Ts >= 0.05 s, else 0.995 (CONTROL_SPEC §2)."""
+    fuzzy: Literal["rates", "off"] = "rates"
+    """"rates": G_R, G_S, G_T scale the adaptation rates (CONTROL_SPEC §2); "off": plain MIT."""
+    # Adaptive RST baseline (ref [20] as an indirect STR)
+    rls_forgetting: float = 0.99
+    rls_p0: float = 100.0
+    rls_dead_zone: float = 1e-7
+    rls_trace_max: float = 1e4
+    rls_structured: bool = False
+    """True: A is fixed to the design A and only B is estimated."""
+    channels: tuple[ChannelDesign, ...] = field(default=(), compare=False)
+
+    def __post_init__(self) -> None:
+        _finite_positive("ts_s", self.ts_s)
+        _finite_positive("mass_kg", self.mass_kg)
+        _finite_positive("tau_m_s", self.tau_m_s)
+        if len(self.inertia_kg_m2) != 3:
+            raise DesignError("inertia_kg_m2 must have three entries (Ixx, Iyy, Izz)")
+        for i, v in enumerate(self.inertia_kg_m2):
+            _finite_positive(f"inertia_kg_m2[{i}]", v)
+        if not (0.0 < self.adapt_gain <= 50.0 and math.isfinite(self.adapt_gain)):
+            raise DesignError(f"adapt_gain must be in (0, 50], got {self.adapt_gain!r}")
+        if not (0.0 < self.rls_forgetting <= 1.0):
+            raise DesignError(f"rls_forgetting must be in (0, 1], got {self.rls_forgetting!r}")
+        if not (0.0 < self.adapt_band < 1.0):
+            raise DesignError(f"adapt_band must be in (0, 1), got {self.adapt_band!r}")
+        if self.fuzzy not in ("rates", "off"):
+            raise DesignError(f"fuzzy must be 'rates' or 'off', got {self.fuzzy!r}")
+        radius = self.radius
+        if not (0.0 < radius <= 1.0):
+            raise DesignError(f"stability_radius must be in (0, 1], got {radius!r}")
+        gains = (
+            1.0 / self.inertia_kg_m2[0],
+            1.0 / self.inertia_kg_m2[1],
+            1.0 / self.inertia_kg_m2[2],
+            1.0 / self.mass_kg,
+        )
+        chans = tuple(
+            design_channel(
+                n, k, self.tau_m_s, self.ts_s, self.poles_rad_s, self.observer_rad_s, self.model
+            )
+            for n, k in zip(CHANNELS, gains, strict=True)
+        )
+        for ch in chans:
+            rmax = float(np.max(np.abs(ch.poles())))
+            if not rmax < radius:
+                raise DesignError(
+                    f"{ch.name}: designed poles reach |z| = {rmax:.3f} >= stability radius {radius}"
+                )
+        object.__setattr__(self, "channels", chans)
+
+    @property
+    def radius(self) -> float:
+        """The stability radius in force (see ``stability_radius``)."""
+        if self.stability_radius is not None:
+            return float(self.stability_radius)
+        return 0.95 if self.ts_s >= 0.05 else 0.995
+
+    @classmethod
+    def from_vehicle(
+        cls,
+        mass_kg: float,
+        inertia_kg_m2: tuple[float, float, float] | np.ndarray,
+        tau_m_s: float,
+        ts_s: float = 0.01,
+        poles_rad_s: tuple[float, float, float, float] | None = None,
+        observer_rad_s: float | Literal["default"] | None = "default",
+        **kw,
+    ) -> ControlDesign:
+        """Design for a vehicle. Default poles (CONTROL_SPEC §2): (6, 6, 20, 20) rad/s and
+        ``A0 = q`` when Ts >= 0.1 s; (6, 6, 25, 25) rad/s and ``A0 = q - exp(-50 Ts)`` faster."""
+        slow = ts_s >= 0.1
+        if poles_rad_s is None:
+            poles_rad_s = (6.0, 6.0, 20.0, 20.0) if slow else (6.0, 6.0, 25.0, 25.0)
+        if observer_rad_s == "default":
+            observer_rad_s = None if slow else 50.0
+        return cls(
+            ts_s=float(ts_s),
+            mass_kg=float(mass_kg),
+            inertia_kg_m2=tuple(float(x) for x in inertia_kg_m2),
+            tau_m_s=float(tau_m_s),
+            poles_rad_s=tuple(float(p) for p in poles_rad_s),
+            observer_rad_s=None if observer_rad_s is None else float(observer_rad_s),
+            **kw,
+        )
+
+    @classmethod
+    def from_sim_params(cls, p, ts_s: float = 0.01, **kw) -> ControlDesign:
+        """Design from a ``simulator.SimParams``-like object (nominal knowledge only)."""
+        return cls.from_vehicle(
+            mass_kg=p.mass_kg,
+            inertia_kg_m2=tuple(p.inertia_kg_m2),
+            tau_m_s=p.motor_time_constant_s,
+            ts_s=ts_s,
+            gravity_m_s2=p.gravity_m_s2,
+            **kw,
+        )
+
+    def with_(self, **kw) -> ControlDesign:
+        """A copy with some fields changed (channels are redesigned)."""
+        return replace(self, channels=(), **kw)
+
+
+def _finite_positive(name: str, v: float) -> None:
+    if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
+        raise DesignError(f"{name} must be a finite number > 0, got {v!r}")
