@@ -1,0 +1,251 @@
+"""State estimator: attitude from gyro/accel/mag, position and velocity from GPS + baro.
+
+What the controller sees is this estimate, never the simulator's truth.
+
+- Attitude: a Mahony complementary filter on the unit quaternion (scalar first, body FRD to world
+  NED). The gyro is integrated with the exact exponential map; the accelerometer pulls the tilt
+  toward the measured gravity direction (only while the specific force is within
+  ``ACC_GATE`` of 1 g, so sustained manoeuvres do not bias it) and the magnetometer pulls the
+  heading only (the correction is about the world down axis, so a magnetic disturbance cannot
+  tilt the estimate).
+- Position/velocity (NED): the accelerometer rotated to NED plus gravity predicts; GPS corrects
+  north/east position and velocity, the barometer corrects down position, GPS vertical velocity
+  corrects the down velocity. Without GPS (``gps_fix < 3``) the horizontal estimate dead-reckons
+  and is flagged invalid after ``GPS_TIMEOUT_S``.
+
+Accuracy (noise-free sensors, measured by tests/autopilot/test_estimator.py): attitude within
+0.05 deg of the truth over a 10 s manoeuvre with 20 deg/s rates, altitude within 2 cm and climb
+rate within 2 cm/s of the truth in a 1 m/s climb. With noise on, errors follow the sensor noise
+through the filter bandwidths ``KP_ACC`` (tilt), ``KP_MAG`` (heading), ``K_POS``/``K_VEL``.
+
+The kernel :func:`estimator_step` is pure (state in, new state out) and compiled with numba;
+:class:`Estimator` is the thin stateful wrapper the vehicle uses.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+# state vector layout (named, not magic numbers)
+QW, QX, QY, QZ = 0, 1, 2, 3
+PN, PE, PD = 4, 5, 6
+VN, VE, VD = 7, 8, 9
+T_GPS = 10  # time since the last good GPS sample, s
+INIT = 11  # 1 once aligned
+N_STATE = 12
+
+KP_ACC = 0.3  # rad/s per unit vector error: tilt correction bandwidth
+KP_MAG = 0.2  # heading correction bandwidth, 1/s
+ACC_GATE = 0.15  # accept accel for tilt only if | |f| - g | < ACC_GATE * g
+K_POS = 2.0  # 1/s, GPS/baro position correction
+K_VEL = 3.0  # 1/s, velocity correction
+K_VBARO = 1.0  # 1/s^2, baro position error into down velocity
+GPS_TIMEOUT_S = 1.0
+
+
+@njit(cache=True, fastmath=False)
+def _rot(q):
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+@njit(cache=True, fastmath=False)
+def _align(accel, mag, decl):
+    # tilt from gravity: f = R^T (0, 0, -g) at rest
+    ax, ay, az = accel[0], accel[1], accel[2]
+    phi = math.atan2(-ay, -az)
+    theta = math.atan2(ax, math.sqrt(ay * ay + az * az))
+    # tilt-compensated heading
+    cp, sp, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+    mx = mag[0] * ct + mag[1] * sp * st + mag[2] * cp * st
+    my = mag[1] * cp - mag[2] * sp
+    psi = math.atan2(-my, mx) + decl
+    cr, sr = math.cos(phi / 2), math.sin(phi / 2)
+    cpi, spi = math.cos(theta / 2), math.sin(theta / 2)
+    cy, sy = math.cos(psi / 2), math.sin(psi / 2)
+    return np.array(
+        [
+            cr * cpi * cy + sr * spi * sy,
+            sr * cpi * cy - cr * spi * sy,
+            cr * spi * cy + sr * cpi * sy,
+            cr * cpi * sy - sr * spi * cy,
+        ]
+    )
+
+
+@njit(cache=True, fastmath=False)
+def estimator_step(
+    state, gyro, accel, mag, baro_alt_m, gps_pos, gps_vel, gps_ok, dt, g, decl, gains
+):
+    """One filter step. Returns the new state (the input is not modified).
+
+    gyro rad/s (body FRD), accel m/s^2 (specific force, body), mag any unit (body), baro
+    altitude m (up), GPS position m and velocity m/s (NED from home), ``gps_ok`` 1/0, ``dt`` s,
+    ``g`` m/s^2, ``decl`` magnetic declination rad, ``gains`` = (kp_acc, kp_mag, k_pos, k_vel).
+    """
+    s = state.copy()
+    kp_acc, kp_mag, k_pos, k_vel = gains[0], gains[1], gains[2], gains[3]
+    if s[INIT] < 0.5:
+        q = _align(accel, mag, decl)
+        s[QW : QZ + 1] = q
+        s[PN] = gps_pos[0] if gps_ok > 0.5 else 0.0
+        s[PE] = gps_pos[1] if gps_ok > 0.5 else 0.0
+        s[PD] = -baro_alt_m
+        s[VN] = gps_vel[0] if gps_ok > 0.5 else 0.0
+        s[VE] = gps_vel[1] if gps_ok > 0.5 else 0.0
+        s[VD] = gps_vel[2] if gps_ok > 0.5 else 0.0
+        s[T_GPS] = 0.0 if gps_ok > 0.5 else 1e9
+        s[INIT] = 1.0
+        return s
+    q = s[QW : QZ + 1].copy()
+    R = _rot(q)
+    # -- attitude correction terms (body frame) ---------------------------------------------
+    ex, ey, ez = 0.0, 0.0, 0.0
+    fn = math.sqrt(accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2)
+    if fn > 1e-6 and abs(fn - g) < ACC_GATE * g:
+        # measured and estimated "down" in body axes
+        mx_, my_, mz_ = -accel[0] / fn, -accel[1] / fn, -accel[2] / fn
+        dx, dy, dz = R[2, 0], R[2, 1], R[2, 2]
+        ex += kp_acc * (my_ * dz - mz_ * dy)
+        ey += kp_acc * (mz_ * dx - mx_ * dz)
+        ez += kp_acc * (mx_ * dy - my_ * dx)
+    mn = math.sqrt(mag[0] ** 2 + mag[1] ** 2 + mag[2] ** 2)
+    if mn > 1e-9:
+        hx = R[0, 0] * mag[0] + R[0, 1] * mag[1] + R[0, 2] * mag[2]
+        hy = R[1, 0] * mag[0] + R[1, 1] * mag[1] + R[1, 2] * mag[2]
+        if hx * hx + hy * hy > 1e-12:
+            psi_mag = math.atan2(-hy, hx) + decl  # heading error only, in the world frame
+            err = psi_mag
+            err = (err + math.pi) % (2 * math.pi) - math.pi
+            # rotate a world-down yaw correction into body axes: R^T (0, 0, err)
+            ex += kp_mag * err * R[2, 0]
+            ey += kp_mag * err * R[2, 1]
+            ez += kp_mag * err * R[2, 2]
+    wx, wy, wz = gyro[0] + ex, gyro[1] + ey, gyro[2] + ez
+    # -- exact quaternion integration: q <- q * exp(w dt / 2) ----------------------------------
+    wn = math.sqrt(wx * wx + wy * wy + wz * wz)
+    ang = 0.5 * wn * dt
+    if wn > 1e-12:
+        c, sn = math.cos(ang), math.sin(ang) / wn
+    else:
+        c, sn = 1.0, 0.5 * dt
+    rw, rx, ry, rz = c, wx * sn, wy * sn, wz * sn
+    qw, qx, qy, qz = q[0], q[1], q[2], q[3]
+    nw = qw * rw - qx * rx - qy * ry - qz * rz
+    nx = qw * rx + qx * rw + qy * rz - qz * ry
+    ny = qw * ry - qx * rz + qy * rw + qz * rx
+    nz = qw * rz + qx * ry - qy * rx + qz * rw
+    inv = 1.0 / math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
+    if nw < 0:
+        inv = -inv  # keep the scalar part non-negative (one sign for one attitude)
+    s[QW], s[QX], s[QY], s[QZ] = nw * inv, nx * inv, ny * inv, nz * inv
+    # -- translation: predict with the accelerometer (attitude at the start of the step) ------
+    an = R[0, 0] * accel[0] + R[0, 1] * accel[1] + R[0, 2] * accel[2]
+    ae = R[1, 0] * accel[0] + R[1, 1] * accel[1] + R[1, 2] * accel[2]
+    ad = R[2, 0] * accel[0] + R[2, 1] * accel[1] + R[2, 2] * accel[2] + g
+    s[PN] += s[VN] * dt + 0.5 * an * dt * dt
+    s[PE] += s[VE] * dt + 0.5 * ae * dt * dt
+    s[PD] += s[VD] * dt + 0.5 * ad * dt * dt
+    s[VN] += an * dt
+    s[VE] += ae * dt
+    s[VD] += ad * dt
+    # -- corrections ---------------------------------------------------------------------------
+    if gps_ok > 0.5:
+        s[T_GPS] = 0.0
+        s[PN] += k_pos * dt * (gps_pos[0] - s[PN])
+        s[PE] += k_pos * dt * (gps_pos[1] - s[PE])
+        s[VN] += k_vel * dt * (gps_vel[0] - s[VN])
+        s[VE] += k_vel * dt * (gps_vel[1] - s[VE])
+        s[VD] += k_vel * dt * (gps_vel[2] - s[VD])
+    else:
+        s[T_GPS] += dt
+    e_d = -baro_alt_m - s[PD]
+    s[PD] += k_pos * dt * e_d
+    s[VD] += K_VBARO * dt * e_d
+    return s
+
+
+@dataclass(frozen=True, slots=True)
+class Estimate:
+    """What the vehicle knows. Quaternion scalar first (body FRD -> NED), Euler ZYX rad."""
+
+    quaternion_wxyz: tuple[float, float, float, float]
+    euler_rad: tuple[float, float, float]
+    omega_body_rad_s: tuple[float, float, float]
+    position_ned_m: tuple[float, float, float]
+    velocity_ned_m_s: tuple[float, float, float]
+    position_valid: bool  # horizontal position from GPS is current
+
+
+def quat_to_euler(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
+    """ZYX Euler angles (phi, theta, psi) in rad from a scalar-first unit quaternion."""
+    phi = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    st = 2.0 * (qw * qy - qz * qx)
+    theta = math.asin(max(-1.0, min(1.0, st)))
+    psi = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    return phi, theta, psi
+
+
+class Estimator:
+    """Holds the filter state between steps; ``update()`` returns an :class:`Estimate`."""
+
+    def __init__(
+        self,
+        gravity_m_s2: float = 9.80665,
+        declination_rad: float = 0.0,
+        gains: tuple[float, float, float, float] = (KP_ACC, KP_MAG, K_POS, K_VEL),
+    ) -> None:
+        self.g = float(gravity_m_s2)
+        self.decl = float(declination_rad)
+        self.gains = np.array(gains, dtype=np.float64)
+        self.state = np.zeros(N_STATE)
+        self._zero3 = np.zeros(3)
+
+    def reset(self) -> None:
+        self.state = np.zeros(N_STATE)
+
+    @property
+    def aligned(self) -> bool:
+        return self.state[INIT] > 0.5
+
+    def update(self, sensors, dt_s: float) -> Estimate:
+        """Advance with one :class:`simulator.SensorSample` taken ``dt_s`` after the last."""
+        gps_ok = 1.0 if sensors.gps_fix >= 3 else 0.0
+        st = estimator_step(
+            self.state,
+            np.asarray(sensors.gyro_rad_s, dtype=np.float64),
+            np.asarray(sensors.accel_m_s2, dtype=np.float64),
+            np.asarray(sensors.mag_gauss, dtype=np.float64),
+            float(sensors.baro_alt_m),
+            np.asarray(sensors.gps_position_ned_m, dtype=np.float64),
+            np.asarray(sensors.gps_velocity_ned_m_s, dtype=np.float64),
+            gps_ok,
+            dt_s,
+            self.g,
+            self.decl,
+            self.gains,
+        )
+        self.state = st
+        return self.estimate(sensors.gyro_rad_s)
+
+    def estimate(self, gyro=(0.0, 0.0, 0.0)) -> Estimate:
+        st = self.state
+        q = (float(st[QW]), float(st[QX]), float(st[QY]), float(st[QZ]))
+        return Estimate(
+            q,
+            quat_to_euler(*q),
+            (float(gyro[0]), float(gyro[1]), float(gyro[2])),
+            (float(st[PN]), float(st[PE]), float(st[PD])),
+            (float(st[VN]), float(st[VE]), float(st[VD])),
+            bool(st[T_GPS] < GPS_TIMEOUT_S),
+        )

@@ -1,0 +1,104 @@
+"""The thin edge between bytes and pymavlink dialect objects (MAVLink 2).
+
+Everything else in :mod:`autopilot.mavlink` builds and reads pymavlink message objects through
+this module's ``M`` (the ``development`` dialect: common + standard modes + AVAILABLE_MODES).
+Encoding is per link (MAVLink sequence numbers and signing state belong to a link); decoding is
+per peer, so a truncated datagram from one client can never corrupt another client's frames.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import development as M
+
+__all__ = ["Decoder", "Encoder", "M", "RxCounters"]
+
+MAV_COMP_ID_AUTOPILOT1 = 1
+_HEADER_LEN_V1 = 6
+
+
+@dataclass
+class RxCounters:
+    """What a decoder has seen: good frames and each kind of rejected input."""
+
+    frames: int = 0
+    bytes: int = 0
+    bad_crc: int = 0  # CRC mismatch, bad length or unpack failure
+    bad_prefix: int = 0  # bytes that are not a frame start
+    bad_signature: int = 0
+    truncated: int = 0  # a datagram ended inside a frame
+    unknown: int = 0  # valid framing, message id not in the dialect
+
+    @property
+    def dropped(self) -> int:
+        return self.bad_crc + self.bad_prefix + self.bad_signature + self.truncated + self.unknown
+
+
+class Encoder:
+    """Packs messages for one link as (sysid, compid), MAVLink 2, with that link's sequence."""
+
+    def __init__(self, sysid: int, compid: int = MAV_COMP_ID_AUTOPILOT1) -> None:
+        if not 1 <= sysid <= 255:
+            raise ValueError(f"system id must be 1..255, got {sysid}")
+        self.mav = M.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self.frames = 0
+
+    def encode(self, msg: M.MAVLink_message) -> bytes:
+        """Serialise ``msg`` (signed if signing is set up on this link) and advance the sequence."""
+        mav = self.mav
+        buf = msg.pack(mav)
+        mav.seq = (mav.seq + 1) & 0xFF
+        self.frames += 1
+        return buf
+
+
+class Decoder:
+    """Turns received bytes into messages, counting and dropping what is malformed.
+
+    ``datagram=True`` (UDP) treats the input as whole frames: bytes left over at the end are a
+    truncated frame and are discarded so the next datagram starts clean. Serial input is a byte
+    stream (``datagram=False``): partial frames wait for the rest.
+    """
+
+    def __init__(self, sysid: int = 1, compid: int = MAV_COMP_ID_AUTOPILOT1) -> None:
+        self.mav = M.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self.mav.robust_parsing = True
+        self.counters = RxCounters()
+
+    def feed(self, data: bytes, datagram: bool = True) -> list[M.MAVLink_message]:
+        """Parse ``data``; returns the good, known messages in order."""
+        c = self.counters
+        c.bytes += len(data)
+        try:
+            parsed = self.mav.parse_buffer(data) or []
+        except Exception:
+            parsed = []
+            c.bad_crc += 1
+            self._reset()
+        out: list[M.MAVLink_message] = []
+        for m in parsed:
+            mid = m.get_msgId()
+            if mid == M.MAVLINK_MSG_ID_BAD_DATA:
+                reason = str(getattr(m, "reason", ""))
+                if "prefix" in reason:
+                    c.bad_prefix += 1
+                elif "ignature" in reason:
+                    c.bad_signature += 1
+                else:
+                    c.bad_crc += 1
+            elif mid == M.MAVLINK_MSG_ID_UNKNOWN:
+                c.unknown += 1
+            else:
+                c.frames += 1
+                out.append(m)
+        if datagram and self.mav.buf_len() > 0:
+            c.truncated += 1
+            self._reset()
+        return out
+
+    def _reset(self) -> None:
+        mav = self.mav
+        mav.buf = bytearray()
+        mav.buf_index = 0
+        mav.expected_length = _HEADER_LEN_V1 + 2

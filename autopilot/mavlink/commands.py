@@ -1,0 +1,159 @@
+"""COMMAND_LONG / COMMAND_INT: one COMMAND_ACK per command, no repeated side effects.
+
+Handlers are registered per MAV_CMD id by whoever implements the command (the vehicle,
+telemetry, the missions navigator). A command nobody registered is answered
+MAV_RESULT_UNSUPPORTED at once. Unused parameters arrive as NaN from MAVSDK: handlers treat NaN
+as "not given".
+
+Resends: clients retry when an ACK is lost (MAVSDK every 0.5 s, 3 times; QGC 3 times) and
+count the retry in COMMAND_LONG.confirmation. A retry (confirmation > 0, or an identical
+COMMAND_INT) equal to the last command from the same peer within ``dedupe_window_s`` gets the
+same result again without running the handler a second time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from autopilot.mavlink.codec import M
+from autopilot.mavlink.router import Peer, Router
+
+ACCEPTED = M.MAV_RESULT_ACCEPTED
+TEMPORARILY_REJECTED = M.MAV_RESULT_TEMPORARILY_REJECTED
+DENIED = M.MAV_RESULT_DENIED
+UNSUPPORTED = M.MAV_RESULT_UNSUPPORTED
+FAILED = M.MAV_RESULT_FAILED
+IN_PROGRESS = M.MAV_RESULT_IN_PROGRESS
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """A command as the handler sees it, whichever message carried it.
+
+    ``params`` are p1..p7 as floats. For COMMAND_INT, p5/p6 are ``x``/``y`` as given (lat/lon
+    in degE7 for global frames) and ``frame`` is set; for COMMAND_LONG ``frame`` is None.
+    """
+
+    command: int
+    params: tuple[float, float, float, float, float, float, float]
+    frame: int | None = None
+    x: int = 0
+    y: int = 0
+    confirmation: int = 0
+
+    def p(self, i: int) -> float:
+        """Parameter ``i`` (1-based)."""
+        return self.params[i - 1]
+
+    def given(self, i: int) -> bool:
+        """True if parameter ``i`` is a real value (not NaN, as MAVSDK sends unused ones)."""
+        return math.isfinite(self.params[i - 1])
+
+    @property
+    def is_int(self) -> bool:
+        return self.frame is not None
+
+
+@dataclass(frozen=True, slots=True)
+class Result:
+    """A handler's answer; ``result_param2`` is COMMAND_ACK.result_param2 (e.g. the message id)."""
+
+    result: int
+    progress: int = 0
+    result_param2: int = 0
+    text: str = ""  # if set, sent as a STATUSTEXT to the requesting peer
+
+
+Handler = Callable[[Command, Peer], "int | Result"]
+
+
+class CommandService:
+    def __init__(self, router: Router, dedupe_window_s: float = 3.0) -> None:
+        self.router = router
+        self.handlers: dict[int, Handler] = {}
+        self.dedupe_window_s = dedupe_window_s
+        self._last: dict[Peer, tuple[tuple, float, Result]] = {}
+        self._now_s = 0.0
+        self.executed = 0
+        self.deduplicated = 0
+
+    def register(self, command: int, handler: Handler) -> None:
+        """Make ``handler`` answer ``command`` (replaces a previous one: missions hook in here)."""
+        self.handlers[int(command)] = handler
+
+    def handle(self, msg: M.MAVLink_message, peer: Peer) -> bool:
+        mid = msg.get_msgId()
+        if mid == M.MAVLINK_MSG_ID_COMMAND_LONG:
+            cmd = Command(
+                int(msg.command),
+                (
+                    msg.param1,
+                    msg.param2,
+                    msg.param3,
+                    msg.param4,
+                    msg.param5,
+                    msg.param6,
+                    msg.param7,
+                ),
+                confirmation=int(msg.confirmation),
+            )
+        elif mid == M.MAVLINK_MSG_ID_COMMAND_INT:
+            cmd = Command(
+                int(msg.command),
+                (msg.param1, msg.param2, msg.param3, msg.param4, float(msg.x), float(msg.y), msg.z),
+                frame=int(msg.frame),
+                x=int(msg.x),
+                y=int(msg.y),
+            )
+        else:
+            return False
+        self.execute(cmd, peer)
+        return True
+
+    def execute(self, cmd: Command, peer: Peer) -> Result:
+        """Run (or de-duplicate) ``cmd`` and send its COMMAND_ACK to ``peer``."""
+        key = (cmd.command, tuple(_nan_key(v) for v in cmd.params), cmd.frame, cmd.x, cmd.y)
+        last = self._last.get(peer)
+        # A retry: COMMAND_LONG resends carry confirmation > 0; COMMAND_INT has no such field,
+        # so an identical one inside the window counts as a resend.
+        resend = cmd.confirmation > 0 or cmd.is_int
+        if (
+            resend
+            and last is not None
+            and last[0] == key
+            and self._now_s - last[1] <= self.dedupe_window_s
+        ):
+            res = last[2]
+            self.deduplicated += 1
+        else:
+            handler = self.handlers.get(cmd.command)
+            if handler is None:
+                res = Result(UNSUPPORTED)
+            else:
+                try:
+                    out = handler(cmd, peer)
+                except Exception as exc:
+                    out = Result(FAILED, text=f"command {cmd.command} failed: {exc}")
+                res = out if isinstance(out, Result) else Result(int(out))
+            self.executed += 1
+            if res.result != IN_PROGRESS:
+                self._last[peer] = (key, self._now_s, res)
+            if res.text:
+                sev = M.MAV_SEVERITY_INFO if res.result == ACCEPTED else M.MAV_SEVERITY_WARNING
+                self.router.statustext(sev, res.text, peer)
+        self.router.send(
+            M.MAVLink_command_ack_message(
+                cmd.command, res.result, res.progress, res.result_param2, peer.sysid, peer.compid
+            ),
+            peer,
+        )
+        return res
+
+    def tick(self, now_s: float) -> None:
+        self._now_s = now_s
+
+
+def _nan_key(v: float) -> float | str:
+    return "nan" if v != v else v
