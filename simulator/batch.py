@@ -1,0 +1,175 @@
+"""N vehicles stepped at once as arrays (Monte-Carlo sweeps).
+
+Every vehicle runs exactly the single-vehicle kernel (simulator.kernel.substep), so a batch
+gives bit-identical results to N separate Simulation runs with the same inputs. Vehicles may
+carry different parameters (pass a sequence of SimParams), which is what robustness sweeps
+need. Steady wind and disturbance torques are per vehicle; the batch has no sensors and no
+turbulence (sweeps that need them use Simulation).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from simulator import kernel
+from simulator import layout as L
+from simulator.frames import euler_from_quat
+from simulator.params import SimParams, pack
+from simulator.simulation import SimulationDiverged, initial_state
+from simulator.trim import hover_trim
+
+
+class BatchSimulation:
+    """n tri-rotors. params: one SimParams for all, or a sequence of n (same physics_dt_s).
+
+    seed: an integer kept for reproducible sweeps built on top (spawn per-vehicle generators
+    from ``self.seed_sequence``); the batch physics itself is deterministic.
+    """
+
+    def __init__(self, params: SimParams | Sequence[SimParams], n: int, seed: int = 0) -> None:
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ValueError(f"n: expected a positive integer, got {n!r}")
+        plist = [params] * n if isinstance(params, SimParams) else list(params)
+        if len(plist) != n:
+            raise ValueError(f"params: expected 1 or {n} SimParams, got {len(plist)}")
+        for k, p in enumerate(plist):
+            if not isinstance(p, SimParams):
+                raise TypeError(f"params[{k}]: expected SimParams, got {type(p).__name__}")
+        dts = {p.physics_dt_s for p in plist}
+        if len(dts) != 1:
+            raise ValueError(f"params: all vehicles need the same physics_dt_s, got {sorted(dts)}")
+        self.n = int(n)
+        self.params = plist
+        self.seed_sequence = np.random.SeedSequence(seed)
+        self._dt = plist[0].physics_dt_s
+        self._p = np.ascontiguousarray(np.stack([pack(p) for p in plist]))
+        self._x = np.zeros((self.n, L.NX))
+        self._u = np.zeros((self.n, L.NU))
+        self._steps = 0
+        self.reset()
+
+    def reset(
+        self,
+        position_ned_m=(0.0, 0.0, 0.0),
+        velocity_body_m_s=(0.0, 0.0, 0.0),
+        euler_rad=(0.0, 0.0, 0.0),
+        omega_body_rad_s=(0.0, 0.0, 0.0),
+        on_ground: bool = True,
+        motors_at_hover: bool = False,
+    ) -> None:
+        """Every vehicle from the same conditions, or per vehicle: each argument may be one
+        3-vector or an (n, 3) array (see simulator.simulation.initial_state)."""
+
+        def rows(name, v):
+            a = np.asarray(v, dtype=float)
+            if a.shape == (3,):
+                return np.broadcast_to(a, (self.n, 3))
+            if a.shape != (self.n, 3):
+                raise ValueError(f"{name}: expected shape (3,) or ({self.n}, 3), got {a.shape}")
+            return a
+
+        pos = rows("position_ned_m", position_ned_m)
+        vel = rows("velocity_body_m_s", velocity_body_m_s)
+        eul = rows("euler_rad", euler_rad)
+        om = rows("omega_body_rad_s", omega_body_rad_s)
+        for k, p in enumerate(self.params):
+            self._x[k] = initial_state(p, pos[k], vel[k], eul[k], om[k], on_ground, motors_at_hover)
+        self._u[:] = 0.0
+        self._u[:, L.U_EFF0 : L.U_EFF0 + 3] = 1.0
+        if motors_at_hover:
+            for k, p in enumerate(self.params):
+                t = hover_trim(p)
+                self._u[k, L.U_WREF0 : L.U_WREF0 + 3] = t.w_rad_s
+                self._u[k, L.U_ALPHA_CMD] = t.alpha_rad
+        self._steps = 0
+
+    @property
+    def time_s(self) -> float:
+        return self._steps * self._dt
+
+    def step(self, w_ref_rad_s, alpha_cmd_rad, dt_s: float) -> None:
+        """Advance all vehicles by dt_s [s]: w_ref_rad_s (n, 3) [rad/s], alpha_cmd_rad (n,)."""
+        d = float(dt_s)
+        if not math.isfinite(d) or d <= 0.0:
+            raise ValueError(f"dt_s: must be finite and > 0, got {dt_s!r}")
+        nsub = round(d / self._dt)
+        if nsub < 1 or abs(nsub * self._dt - d) > 1e-9 * max(1.0, d):
+            raise ValueError(f"dt_s: must be a whole multiple of {self._dt:g} s, got {d:g}")
+        w = np.asarray(w_ref_rad_s, dtype=float)
+        a = np.asarray(alpha_cmd_rad, dtype=float)
+        if w.shape != (self.n, 3):
+            raise ValueError(f"w_ref_rad_s: expected shape ({self.n}, 3), got {w.shape}")
+        if a.shape != (self.n,):
+            raise ValueError(f"alpha_cmd_rad: expected shape ({self.n},), got {a.shape}")
+        if not (np.all(np.isfinite(w)) and np.all(w >= 0.0)):
+            raise ValueError("w_ref_rad_s: must be finite and >= 0")
+        if not np.all(np.isfinite(a)):
+            raise ValueError("alpha_cmd_rad: must be finite")
+        self._u[:, L.U_WREF0 : L.U_WREF0 + 3] = w
+        self._u[:, L.U_ALPHA_CMD] = a
+        before = self._x.copy()
+        kernel.advance_batch(self._x, self._u, self._p, self._dt, nsub)
+        if not np.all(np.isfinite(self._x)):
+            self._x[:] = before
+            raise SimulationDiverged(
+                "a vehicle's state became non-finite; the step was rolled back"
+            )
+        self._steps += nsub
+
+    # --- per-vehicle environment and faults
+    def set_wind(self, mean_ned_m_s) -> None:
+        """Steady wind [m/s, NED]: one 3-vector or (n, 3)."""
+        a = np.asarray(mean_ned_m_s, dtype=float)
+        if a.shape not in ((3,), (self.n, 3)) or not np.all(np.isfinite(a)):
+            raise ValueError(f"mean_ned_m_s: expected finite (3,) or ({self.n}, 3)")
+        self._u[:, L.U_WIND_N : L.U_WIND_D + 1] = a
+
+    def set_disturbance_torque(self, body_nm) -> None:
+        """External torque, body FRD [N m]: one 3-vector or (n, 3)."""
+        a = np.asarray(body_nm, dtype=float)
+        if a.shape not in ((3,), (self.n, 3)) or not np.all(np.isfinite(a)):
+            raise ValueError(f"body_nm: expected finite (3,) or ({self.n}, 3)")
+        self._u[:, L.U_TAU_X : L.U_TAU_Z + 1] = a
+
+    def set_motor_efficiency(self, eff) -> None:
+        """Rotor effectiveness 0..1: (3,) for all vehicles or (n, 3)."""
+        a = np.asarray(eff, dtype=float)
+        if a.shape not in ((3,), (self.n, 3)) or not np.all((a >= 0.0) & (a <= 1.0)):
+            raise ValueError(f"eff: expected values in [0, 1], shape (3,) or ({self.n}, 3)")
+        self._u[:, L.U_EFF0 : L.U_EFF0 + 3] = a
+
+    # --- readout (arrays over vehicles)
+    def state_matrix(self) -> np.ndarray:
+        """A copy of the (n, NX) kernel states (layout.X_*)."""
+        return self._x.copy()
+
+    @property
+    def position_ned_m(self) -> np.ndarray:
+        return self._x[:, L.X_PN : L.X_PD + 1].copy()
+
+    @property
+    def velocity_ned_m_s(self) -> np.ndarray:
+        return self._x[:, L.X_VN : L.X_VD + 1].copy()
+
+    @property
+    def omega_body_rad_s(self) -> np.ndarray:
+        return self._x[:, L.X_P : L.X_R + 1].copy()
+
+    @property
+    def rotor_speed_rad_s(self) -> np.ndarray:
+        return self._x[:, L.X_W0 : L.X_W0 + 3].copy()
+
+    @property
+    def alpha_rad(self) -> np.ndarray:
+        return self._x[:, L.X_ALPHA].copy()
+
+    @property
+    def on_ground(self) -> np.ndarray:
+        return self._x[:, L.X_GROUND] > 0.5
+
+    @property
+    def euler_rad(self) -> np.ndarray:
+        return np.array([euler_from_quat(q) for q in self._x[:, L.X_QW : L.X_QZ + 1]])

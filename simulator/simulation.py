@@ -1,0 +1,343 @@
+"""The single-vehicle facade: holds state, environment, faults and sensors around the kernel.
+
+Only this object keeps mutable state; the physics is simulator.kernel (pure). Simulated time
+is counted in whole physics steps, so it never drifts. The caller (the runtime scheduler)
+decides how often to call step(); the simulator knows no wall clock.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from simulator import kernel
+from simulator import layout as L
+from simulator.environment import Wind
+from simulator.frames import euler_from_quat, quat_from_euler, rotation_matrix
+from simulator.params import SimParams, pack
+from simulator.sensors import SensorSample, sample
+from simulator.trim import hover_trim
+
+
+class SimulationDiverged(RuntimeError):
+    """The state became non-finite; the step was rolled back."""
+
+
+@dataclass(frozen=True)
+class Truth:
+    """The true state at sim.time_s (what a perfect observer would know).
+
+    Frames: body FRD, world NED from the ground origin. Units in the names; thrust_n includes
+    motor effectiveness; battery_remaining is 0..1; on_ground is True while resting on the
+    ground plane. Extra fields beyond the contract: time_s, motor_voltage_v (3) [V],
+    specific_force_body_m_s2 (3), wind_ned_m_s (3).
+    """
+
+    time_s: float
+    position_ned_m: np.ndarray
+    velocity_ned_m_s: np.ndarray
+    velocity_body_m_s: np.ndarray
+    quaternion_wxyz: np.ndarray
+    euler_rad: np.ndarray
+    omega_body_rad_s: np.ndarray
+    rotor_speed_rad_s: np.ndarray
+    motor_current_a: np.ndarray
+    motor_voltage_v: np.ndarray
+    alpha_rad: float
+    thrust_n: np.ndarray
+    battery_voltage_v: float
+    battery_current_a: float
+    battery_remaining: float
+    on_ground: bool
+    specific_force_body_m_s2: np.ndarray
+    wind_ned_m_s: np.ndarray
+
+    @property
+    def altitude_m(self) -> float:
+        """Height above the ground plane [m, up-positive]."""
+        return -float(self.position_ned_m[2])
+
+
+def _vec(name: str, v, n: int = 3) -> np.ndarray:
+    a = np.asarray(v, dtype=float)
+    if a.shape != (n,):
+        raise ValueError(f"{name}: expected {n} values, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: must be finite, got {a.tolist()}")
+    return a
+
+
+def initial_state(
+    p: SimParams,
+    position_ned_m: Sequence[float] = (0.0, 0.0, 0.0),
+    velocity_body_m_s: Sequence[float] = (0.0, 0.0, 0.0),
+    euler_rad: Sequence[float] = (0.0, 0.0, 0.0),
+    omega_body_rad_s: Sequence[float] = (0.0, 0.0, 0.0),
+    on_ground: bool = True,
+    motors_at_hover: bool = False,
+) -> np.ndarray:
+    """A kernel state vector (layout.X_*) for these initial conditions.
+
+    on_ground=True places the vehicle at rest on the ground plane: it needs down = 0 (or
+    omitted), zero velocities and roll/pitch 0. on_ground=False needs down < 0 (airborne).
+    motors_at_hover=True starts rotors, currents and tail at the hover trim.
+    """
+    pos = _vec("position_ned_m", position_ned_m)
+    vel_b = _vec("velocity_body_m_s", velocity_body_m_s)
+    eul = _vec("euler_rad", euler_rad)
+    om = _vec("omega_body_rad_s", omega_body_rad_s)
+    if abs(eul[1]) >= 0.5 * math.pi - 1e-6:
+        raise ValueError(f"euler_rad: pitch must be inside (-90, 90) deg, got {eul[1]:g} rad")
+    if on_ground:
+        if pos[2] != 0.0:
+            raise ValueError(f"on_ground=True needs position_ned_m[2] = 0, got {pos[2]:g}")
+        if np.any(vel_b != 0.0) or np.any(om != 0.0) or eul[0] != 0.0 or eul[1] != 0.0:
+            raise ValueError(
+                "on_ground=True needs zero velocity and rates and level attitude (yaw is free)"
+            )
+    elif pos[2] >= 0.0:
+        raise ValueError(
+            f"an airborne start (on_ground=False) needs position_ned_m[2] < 0, got {pos[2]:g}"
+        )
+    x = np.zeros(L.NX)
+    x[L.X_PN : L.X_PD + 1] = pos
+    q = quat_from_euler(*eul)
+    x[L.X_QW : L.X_QZ + 1] = q
+    x[L.X_VN : L.X_VD + 1] = rotation_matrix(q) @ vel_b
+    x[L.X_P : L.X_R + 1] = om
+    x[L.X_GROUND] = 1.0 if on_ground else 0.0
+    x[L.X_BQ] = (1.0 - p.battery.initial_soc) * p.battery.capacity_ah * 3600.0
+    x[L.X_BI] = p.battery.avionics_current_a
+    if motors_at_hover:
+        t = hover_trim(p)
+        x[L.X_W0 : L.X_W0 + 3] = t.w_rad_s
+        x[L.X_I0 : L.X_I0 + 3] = t.motor_current_a
+        x[L.X_ALPHA] = t.alpha_rad
+        # battery current consistent with that load (fixed point of V = OCV - R0 I)
+        pk = pack(p)
+        power = float(np.sum(t.motor_voltage_v * t.motor_current_a))
+        for _ in range(4):
+            x[L.X_BI] = p.battery.avionics_current_a + power / kernel.terminal_voltage(x, pk)
+    return x
+
+
+class Simulation:
+    """One tri-rotor in its environment.
+
+    Args:
+        params: the vehicle (load_params(...)).
+        seed: one integer seeds everything random (turbulence, sensor noise) through
+            numpy SeedSequence(seed).spawn(2).
+        noise: sensors with noise and bias (True) or exact (False).
+    """
+
+    def __init__(self, params: SimParams, seed: int = 0, noise: bool = True) -> None:
+        if not isinstance(params, SimParams):
+            raise TypeError(f"params: expected SimParams, got {type(params).__name__}")
+        self.params = params
+        self._p = pack(params)
+        self._dt = params.physics_dt_s
+        self._seed = seed
+        self._noise = bool(noise)
+        self._x = np.zeros(L.NX)
+        self._u = np.zeros(L.NU)
+        self._y = np.zeros(L.NY)
+        self._y_valid = False
+        self.reset()
+
+    # ------------------------------------------------------------------------------ state
+    def reset(
+        self,
+        position_ned_m: Sequence[float] = (0.0, 0.0, 0.0),
+        velocity_body_m_s: Sequence[float] = (0.0, 0.0, 0.0),
+        euler_rad: Sequence[float] = (0.0, 0.0, 0.0),
+        omega_body_rad_s: Sequence[float] = (0.0, 0.0, 0.0),
+        on_ground: bool = True,
+        motors_at_hover: bool = False,
+    ) -> None:
+        """Start again at t = 0 from these conditions (see initial_state); faults, wind and
+        disturbances are cleared and the random streams restart from the seed."""
+        x = initial_state(
+            self.params,
+            position_ned_m,
+            velocity_body_m_s,
+            euler_rad,
+            omega_body_rad_s,
+            on_ground,
+            motors_at_hover,
+        )
+        ss = np.random.SeedSequence(self._seed)
+        turb_ss, sens_ss = ss.spawn(2)
+        self._sensor_rng = np.random.default_rng(sens_ss)
+        self._wind = Wind(np.random.default_rng(turb_ss), self.params.environment.turbulence_tau_s)
+        self._x[:] = x
+        self._u[:] = 0.0
+        self._u[L.U_EFF0 : L.U_EFF0 + 3] = 1.0
+        if motors_at_hover:
+            t = hover_trim(self.params)
+            self._u[L.U_WREF0 : L.U_WREF0 + 3] = t.w_rad_s
+            self._u[L.U_ALPHA_CMD] = t.alpha_rad
+        self._steps = 0
+        self._y_valid = False
+
+    @property
+    def time_s(self) -> float:
+        """Simulated time since reset [s]."""
+        return self._steps * self._dt
+
+    @property
+    def physics_dt_s(self) -> float:
+        return self._dt
+
+    def state_vector(self) -> np.ndarray:
+        """A copy of the kernel state (layout.X_*), for analysis and tests."""
+        return self._x.copy()
+
+    def input_vector(self) -> np.ndarray:
+        """A copy of the inputs held over the last step (layout.U_*)."""
+        return self._u.copy()
+
+    # ------------------------------------------------------------------------------ step
+    def step(self, w_ref_rad_s: Sequence[float], alpha_cmd_rad: float, dt_s: float) -> None:
+        """Advance by dt_s [s] with rotor speed commands w_ref_rad_s (3) [rad/s] to the ESCs
+        and tail tilt command alpha_cmd_rad [rad], both held over dt_s.
+
+        dt_s must be a whole number of physics steps (physics_dt_s). Commands above
+        max_rotor_speed_rad_s or the servo limit saturate there, as the hardware does;
+        negative, NaN or infinite commands are refused with ValueError.
+        """
+        n = self._substeps(dt_s)
+        w = np.asarray(w_ref_rad_s, dtype=float)
+        if w.shape != (3,):
+            raise ValueError(f"w_ref_rad_s: expected 3 values, got shape {w.shape}")
+        if not (np.all(np.isfinite(w)) and np.all(w >= 0.0)):
+            raise ValueError(f"w_ref_rad_s: must be finite and >= 0, got {w.tolist()}")
+        a = float(alpha_cmd_rad)
+        if not math.isfinite(a):
+            raise ValueError(f"alpha_cmd_rad: must be finite, got {alpha_cmd_rad!r}")
+        u = self._u
+        u[L.U_WREF0 : L.U_WREF0 + 3] = w
+        u[L.U_ALPHA_CMD] = a
+        u[L.U_WIND_N : L.U_WIND_D + 1] = self._wind.step(self.time_s, n * self._dt)
+        x_before = self._x.copy()
+        kernel.advance(self._x, u, self._p, self._dt, n)
+        if not np.all(np.isfinite(self._x)):
+            self._x[:] = x_before
+            raise SimulationDiverged(
+                f"state became non-finite during step at t = {self.time_s:.4f} s; rolled back"
+            )
+        self._steps += n
+        self._y_valid = False
+
+    def _substeps(self, dt_s: float) -> int:
+        d = float(dt_s)
+        if not math.isfinite(d) or d <= 0.0:
+            raise ValueError(f"dt_s: must be finite and > 0, got {dt_s!r}")
+        n = round(d / self._dt)
+        if n < 1 or abs(n * self._dt - d) > 1e-9 * max(1.0, d):
+            raise ValueError(
+                f"dt_s: must be a whole multiple of physics_dt_s = {self._dt:g} s, got {d:g}"
+            )
+        return n
+
+    # ------------------------------------------------------------------------------ readout
+    def _outputs(self) -> np.ndarray:
+        if not self._y_valid:
+            kernel.outputs(self._x, self._u, self._p, self._y)
+            self._y_valid = True
+        return self._y
+
+    def truth(self) -> Truth:
+        """The true state now (copies; safe to keep)."""
+        x = self._x
+        y = self._outputs()
+        q = x[L.X_QW : L.X_QZ + 1].copy()
+        rm = rotation_matrix(q)
+        v_ned = x[L.X_VN : L.X_VD + 1].copy()
+        return Truth(
+            time_s=self.time_s,
+            position_ned_m=x[L.X_PN : L.X_PD + 1].copy(),
+            velocity_ned_m_s=v_ned,
+            velocity_body_m_s=rm.T @ v_ned,
+            quaternion_wxyz=q,
+            euler_rad=euler_from_quat(q),
+            omega_body_rad_s=x[L.X_P : L.X_R + 1].copy(),
+            rotor_speed_rad_s=x[L.X_W0 : L.X_W0 + 3].copy(),
+            motor_current_a=x[L.X_I0 : L.X_I0 + 3].copy(),
+            motor_voltage_v=y[L.Y_VM0 : L.Y_VM0 + 3].copy(),
+            alpha_rad=float(x[L.X_ALPHA]),
+            thrust_n=y[L.Y_T0 : L.Y_T0 + 3].copy(),
+            battery_voltage_v=float(y[L.Y_VBATT]),
+            battery_current_a=float(y[L.Y_IBATT]),
+            battery_remaining=float(y[L.Y_SOC]),
+            on_ground=bool(x[L.X_GROUND] > 0.5),
+            specific_force_body_m_s2=y[L.Y_FSB_X : L.Y_FSB_Z + 1].copy(),
+            wind_ned_m_s=self._u[L.U_WIND_N : L.U_WIND_D + 1].copy(),
+        )
+
+    def sensors(self) -> SensorSample:
+        """One reading of every sensor now (noise drawn from the seeded sensor stream)."""
+        x = self._x
+        y = self._outputs()
+        q = x[L.X_QW : L.X_QZ + 1]
+        return sample(
+            self.params.sensors,
+            self._sensor_rng,
+            self._noise,
+            x[L.X_P : L.X_R + 1].copy(),
+            y[L.Y_FSB_X : L.Y_FSB_Z + 1].copy(),
+            rotation_matrix(q),
+            x[L.X_PN : L.X_PD + 1].copy(),
+            x[L.X_VN : L.X_VD + 1].copy(),
+            self.params.environment.ground_altitude_amsl_m,
+        )
+
+    # ------------------------------------------------------------------------------ faults
+    def set_motor_efficiency(self, i: int, eff: float) -> None:
+        """Rotor i (0..2) produces eff (0..1) of its nominal thrust and drag torque
+        (a damaged propeller); eff = 0 is a lost motor (ESC off, phases open, it coasts)."""
+        if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not 0 <= i <= 2:
+            raise ValueError(f"motor index must be 0, 1 or 2, got {i!r}")
+        e = float(eff)
+        if not math.isfinite(e) or not 0.0 <= e <= 1.0:
+            raise ValueError(f"efficiency must be in [0, 1], got {eff!r}")
+        self._u[L.U_EFF0 + int(i)] = e
+        self._y_valid = False
+
+    def motor_efficiency(self) -> np.ndarray:
+        return self._u[L.U_EFF0 : L.U_EFF0 + 3].copy()
+
+    def set_servo_stuck(self, angle_rad: float | None) -> None:
+        """Freeze the tail servo at angle_rad [rad] (within the servo limit); None frees it."""
+        if angle_rad is None:
+            self._u[L.U_SERVO_STUCK] = 0.0
+            return
+        a = float(angle_rad)
+        if not math.isfinite(a) or abs(a) > self.params.servo_limit_rad:
+            raise ValueError(
+                f"stuck angle must be finite and within +-{self.params.servo_limit_rad:.3f} rad,"
+                f" got {angle_rad!r}"
+            )
+        self._u[L.U_SERVO_STUCK] = 1.0
+        self._u[L.U_SERVO_STUCK_RAD] = a
+        self._x[L.X_ALPHA] = a
+        self._y_valid = False
+
+    def set_wind(self, mean_ned_m_s: Sequence[float], turbulence_std_m_s: float = 0.0) -> None:
+        """Steady wind [m/s, NED, the direction the air moves] plus turbulence (1-sigma)."""
+        self._wind.set(mean_ned_m_s, turbulence_std_m_s)
+
+    def gust(self, vector_ned_m_s: Sequence[float], duration_s: float) -> None:
+        """A 1-cosine gust starting now, peak vector_ned_m_s [m/s] at half of duration_s."""
+        self._wind.gust(self.time_s, vector_ned_m_s, duration_s)
+
+    def set_disturbance_torque(self, body_nm: Sequence[float]) -> None:
+        """A constant external torque, body FRD [N m], until changed."""
+        self._u[L.U_TAU_X : L.U_TAU_Z + 1] = _vec("body_nm", body_nm)
+
+    def set_noise(self, enabled: bool) -> None:
+        """Sensors with (True) or without (False) noise and bias."""
+        self._noise = bool(enabled)
