@@ -1,0 +1,275 @@
+"""Guidance: position, velocity and altitude targets -> the attitude/altitude ``Setpoint``.
+
+Pure discrete-time code on top of the F-Hybrid attitude and altitude loops: numbers in, numbers
+out, no clock (``dt_s`` is an argument). One :class:`Guidance` object holds the few states the
+loops need (velocity integrator, shaped altitude and yaw references) and is stepped at the
+guidance rate by the scheduler.
+
+Structure (PX4's multicopter position controller, scaled to the slower F-Hybrid attitude loop):
+
+- Horizontal, world NED. Position error -> velocity command ``kp_pos * e`` limited by the
+  commanded speed and by the braking law ``sqrt(2 a_max d)`` (the vehicle can always stop at the
+  target); the command is slewed at ``xy_acc_m_s2``; a PI(D) velocity loop gives the
+  acceleration, limited so the tilt stays within ``tilt_max_rad``; the acceleration is rotated
+  into the heading frame and turned into roll/pitch for a thrust vector that keeps 1 g vertical:
+  ``theta = -atan(a_fwd / g)``, ``phi = atan(a_right cos(theta) / g)`` (body FRD, Euler ZYX).
+- Vertical. The altitude loop itself is the F-Hybrid ``h`` channel inside FlightControl; guidance
+  hands it a *shaped* altitude reference: a trajectory that moves toward the target altitude with
+  the climb/descent speed and acceleration limits, braking so it stops on the target. In a
+  climb-rate command (landing) the reference moves at that rate but never leads the measured
+  altitude by more than ``z_leash_m`` (so it cannot wind up below the ground).
+- Yaw. The yaw reference turns toward the target heading at most ``yaw_rate_max_rad_s``; it is
+  handed over unwrapped next to the measured yaw so the yaw channel never sees a 2 pi jump.
+
+Altitude ``h`` is up-positive (``h = -down``); angles in radians; speeds m/s; accelerations m/s^2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from autopilot.control import Setpoint
+
+GRAVITY_M_S2 = 9.80665
+
+
+def wrap_pi(a: float) -> float:
+    """Angle wrapped to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class GuidanceLimits:
+    """Limits and gains (PX4 parameter names in brackets; units in the names)."""
+
+    xy_cruise_m_s: float = 5.0  # [MPC_XY_CRUISE] default horizontal speed in AUTO modes
+    xy_vel_max_m_s: float = 12.0  # [MPC_XY_VEL_MAX] hard horizontal speed limit
+    xy_acc_m_s2: float = 2.5  # [MPC_ACC_HOR] horizontal acceleration limit
+    z_vel_up_m_s: float = 2.5  # [MPC_Z_V_AUTO_UP] climb speed
+    z_vel_down_m_s: float = 1.5  # [MPC_Z_V_AUTO_DN] descent speed
+    z_acc_m_s2: float = 2.0  # vertical acceleration of the shaped altitude reference
+    tilt_max_rad: float = math.radians(25.0)  # [MPC_TILTMAX_AIR]
+    yaw_rate_max_rad_s: float = math.radians(45.0)  # [MPC_YAWRAUTO_MAX]
+    xy_pos_p: float = 0.8  # 1/s, position error -> velocity
+    xy_vel_p: float = 1.4  # 1/s, velocity error -> acceleration
+    xy_vel_i: float = 0.3  # 1/s^2, integral of the velocity error (drag, wind)
+    xy_vel_d: float = 0.1  # s, damping on the velocity error rate
+    xy_int_max_m_s2: float = 2.0  # anti-windup bound of the integral term
+    # Nominal linear drag c_d / m (1/s): the simulator's ArduPilot-style drag g / v_term with
+    # v_term = 15 m/s. Fed forward on the velocity setpoint so the integrator only has to learn
+    # the residual (wind, model error) and does not wind up during every cruise.
+    drag_ff_1_s: float = GRAVITY_M_S2 / 15.0
+    z_pos_p: float = 1.0  # 1/s, altitude error -> reference climb speed (near the target)
+    # Largest lead of the altitude reference over the measurement. The altitude loop (a double
+    # pole near 1.5 rad/s) lags a 2.5 m/s climb by about 2 v / w = 3.3 m, so the leash sits
+    # above that and only bites when the vehicle cannot follow (on the ground, thrust-limited).
+    z_leash_m: float = 4.0
+    gravity_m_s2: float = GRAVITY_M_S2
+
+    def __post_init__(self) -> None:
+        for name, v in self.__dict__.items():
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"GuidanceLimits.{name} must be finite and >= 0, got {v!r}")
+        positive = ("xy_acc_m_s2", "z_acc_m_s2", "z_vel_up_m_s", "z_vel_down_m_s", "gravity_m_s2")
+        for name in positive:
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f"GuidanceLimits.{name} must be > 0")
+        if not 0.0 < self.tilt_max_rad < math.radians(80.0):
+            raise ValueError("GuidanceLimits.tilt_max_rad must be in (0, 80 deg)")
+
+
+@dataclass(frozen=True)
+class NavState:
+    """What guidance needs to know about the vehicle (estimator output).
+
+    ``position_ned_m`` and ``velocity_ned_m_s`` in world NED relative to home; ``euler_rad`` =
+    (phi, theta, psi), ZYX; altitude is ``-position_ned_m[2]``.
+    """
+
+    position_ned_m: tuple[float, float, float]
+    velocity_ned_m_s: tuple[float, float, float]
+    euler_rad: tuple[float, float, float]
+
+    @property
+    def altitude_m(self) -> float:
+        return -self.position_ned_m[2]
+
+
+@dataclass(frozen=True)
+class GuidanceTarget:
+    """What the navigator asks for. ``None`` fields mean "not commanded".
+
+    Horizontal: ``north_m``/``east_m`` (both or neither) is a position to reach and hold;
+    without it, ``velocity_ne_m_s`` is flown (default zero: brake and stay). ``speed_m_s`` caps
+    the horizontal speed (DO_CHANGE_SPEED), clipped to the limits' ``xy_vel_max_m_s``.
+    Vertical: ``altitude_m`` (up-positive, above home) to reach and hold, or ``climb_m_s``
+    (up-positive) to move at. Yaw: ``yaw_rad`` to turn to, or hold the current reference.
+    """
+
+    north_m: float | None = None
+    east_m: float | None = None
+    velocity_ne_m_s: tuple[float, float] = (0.0, 0.0)
+    speed_m_s: float | None = None
+    altitude_m: float | None = None
+    climb_m_s: float | None = None
+    yaw_rad: float | None = None
+
+    def __post_init__(self) -> None:
+        if (self.north_m is None) != (self.east_m is None):
+            raise ValueError("GuidanceTarget: give both north_m and east_m, or neither")
+        vals = [self.north_m, self.east_m, self.speed_m_s, self.altitude_m, self.climb_m_s]
+        vals += [self.yaw_rad, *self.velocity_ne_m_s]
+        if any(v is not None and not math.isfinite(v) for v in vals):
+            raise ValueError(f"GuidanceTarget: every field must be finite, got {self!r}")
+        if self.speed_m_s is not None and self.speed_m_s <= 0.0:
+            raise ValueError("GuidanceTarget.speed_m_s must be > 0")
+
+
+class Guidance:
+    """Outer loops: :meth:`step` turns a :class:`GuidanceTarget` into a ``Setpoint``.
+
+    Call :meth:`reset` with the vehicle's state when the loops take over (arming, a mode change
+    from a non-guided mode), so the shaped references start where the vehicle is.
+    """
+
+    def __init__(self, limits: GuidanceLimits | None = None) -> None:
+        self.limits = limits or GuidanceLimits()
+        self._vel_int = np.zeros(2)
+        self._vel_sp = np.zeros(2)
+        self._prev_vel_err = np.zeros(2)
+        self._h_ref = 0.0
+        self._vz_ref = 0.0
+        self._yaw_ref = 0.0
+        self.reset_done = False
+
+    def set_limits(self, limits: GuidanceLimits) -> None:
+        """New limits (a parameter change); the loop states carry over."""
+        self.limits = limits
+
+    def reset(self, state: NavState) -> None:
+        """Start the references at the vehicle's current altitude, velocity and heading."""
+        self._vel_int[:] = 0.0
+        self._vel_sp[:] = state.velocity_ned_m_s[:2]
+        self._prev_vel_err[:] = 0.0
+        self._h_ref = state.altitude_m
+        self._vz_ref = -state.velocity_ned_m_s[2]
+        self._yaw_ref = wrap_pi(state.euler_rad[2])
+        self.reset_done = True
+
+    @property
+    def altitude_reference_m(self) -> float:
+        """The shaped altitude reference handed to the altitude loop, m above home."""
+        return self._h_ref
+
+    @property
+    def yaw_reference_rad(self) -> float:
+        return self._yaw_ref
+
+    # ------------------------------------------------------------------------------------------
+    def step(self, state: NavState, target: GuidanceTarget, dt_s: float) -> Setpoint:
+        """One guidance step of ``dt_s`` seconds; returns the attitude/altitude setpoint."""
+        if not (math.isfinite(dt_s) and dt_s > 0.0):
+            raise ValueError(f"dt_s must be finite and > 0, got {dt_s!r}")
+        if not self.reset_done:
+            self.reset(state)
+        acc_ne = self._horizontal(state, target, dt_s)
+        h_ref = self._vertical(state, target, dt_s)
+        yaw_out = self._yaw(state, target, dt_s)
+        phi, theta = self.tilt_from_acceleration(acc_ne, state.euler_rad[2])
+        return Setpoint(
+            euler_rad=(phi, theta, yaw_out), altitude_m=h_ref, thrust_n=None, yaw_rate_rad_s=None
+        )
+
+    # ------------------------------------------------------------------------------------------
+    def _horizontal(self, state: NavState, target: GuidanceTarget, dt_s: float) -> np.ndarray:
+        lim = self.limits
+        pos = np.array(state.position_ned_m[:2], dtype=float)
+        vel = np.array(state.velocity_ned_m_s[:2], dtype=float)
+        speed = min(target.speed_m_s or lim.xy_cruise_m_s, lim.xy_vel_max_m_s)
+        if target.north_m is not None:
+            err = np.array([target.north_m, target.east_m], dtype=float) - pos
+            dist = float(np.hypot(*err))
+            # Fly at most ``speed``, and never faster than lets us brake to a stop at the target.
+            v_mag = min(lim.xy_pos_p * dist, speed, math.sqrt(2.0 * 0.7 * lim.xy_acc_m_s2 * dist))
+            v_cmd = err / dist * v_mag if dist > 1e-9 else np.zeros(2)
+        else:
+            v_cmd = np.array(target.velocity_ne_m_s, dtype=float)
+            n = float(np.hypot(*v_cmd))
+            if n > lim.xy_vel_max_m_s:
+                v_cmd *= lim.xy_vel_max_m_s / n
+        # Slew the velocity setpoint: the acceleration limit shapes every speed change.
+        dv = v_cmd - self._vel_sp
+        dv_max = lim.xy_acc_m_s2 * dt_s
+        n = float(np.hypot(*dv))
+        if n > dv_max:
+            dv *= dv_max / n
+        self._vel_sp += dv
+        v_err = self._vel_sp - vel
+        d_err = (v_err - self._prev_vel_err) / dt_s
+        self._prev_vel_err = v_err
+        acc_ff = dv / dt_s  # the setpoint's own acceleration, flown open loop
+        acc_ff = acc_ff + lim.drag_ff_1_s * self._vel_sp
+        acc = acc_ff + lim.xy_vel_p * v_err + lim.xy_vel_d * d_err + self._vel_int
+        acc_max = lim.gravity_m_s2 * math.tan(lim.tilt_max_rad)
+        n = float(np.hypot(*acc))
+        if n > acc_max:
+            acc *= acc_max / n
+        else:
+            # Integrate only while not saturated (anti-windup) and keep the term bounded.
+            self._vel_int += lim.xy_vel_i * v_err * dt_s
+            m = float(np.hypot(*self._vel_int))
+            if m > lim.xy_int_max_m_s2:
+                self._vel_int *= lim.xy_int_max_m_s2 / m
+        return acc
+
+    def tilt_from_acceleration(self, acc_ne: np.ndarray, yaw_rad: float) -> tuple[float, float]:
+        """Roll and pitch (rad) that point the thrust to give ``acc_ne`` (m/s^2) at 1 g vertical."""
+        c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+        a_fwd = c * acc_ne[0] + s * acc_ne[1]
+        a_right = -s * acc_ne[0] + c * acc_ne[1]
+        g = self.limits.gravity_m_s2
+        theta = -math.atan(a_fwd / g)
+        phi = math.atan(a_right * math.cos(theta) / g)
+        t = self.limits.tilt_max_rad
+        return max(-t, min(t, phi)), max(-t, min(t, theta))
+
+    def _vertical(self, state: NavState, target: GuidanceTarget, dt_s: float) -> float:
+        lim = self.limits
+        if target.altitude_m is not None:
+            err = target.altitude_m - self._h_ref
+            # Braking law on the reference itself: arrive at the target with zero climb rate.
+            v_des = math.copysign(
+                min(lim.z_pos_p * abs(err), math.sqrt(2.0 * lim.z_acc_m_s2 * abs(err))), err
+            )
+        elif target.climb_m_s is not None:
+            v_des = target.climb_m_s
+        else:
+            v_des = 0.0
+        v_des = max(-lim.z_vel_down_m_s, min(lim.z_vel_up_m_s, v_des))
+        dv = max(-lim.z_acc_m_s2 * dt_s, min(lim.z_acc_m_s2 * dt_s, v_des - self._vz_ref))
+        self._vz_ref += dv
+        h_new = self._h_ref + self._vz_ref * dt_s
+        if target.altitude_m is not None:
+            before, after = target.altitude_m - self._h_ref, target.altitude_m - h_new
+            if before * after < 0.0 or abs(after) < 1e-3:
+                h_new, self._vz_ref = target.altitude_m, 0.0  # arrived: never overshoot
+        # The leash: the reference stays within z_leash_m of the measured altitude, so a
+        # vehicle that cannot follow (on the ground, thrust-limited) does not wind it up.
+        h_meas = state.altitude_m
+        h_clamped = max(h_meas - lim.z_leash_m, min(h_meas + lim.z_leash_m, h_new))
+        if h_clamped != h_new:
+            self._vz_ref = (h_clamped - self._h_ref) / dt_s
+            self._vz_ref = max(-lim.z_vel_down_m_s, min(lim.z_vel_up_m_s, self._vz_ref))
+        self._h_ref = h_clamped
+        return h_clamped
+
+    def _yaw(self, state: NavState, target: GuidanceTarget, dt_s: float) -> float:
+        if target.yaw_rad is not None:
+            err = wrap_pi(target.yaw_rad - self._yaw_ref)
+            step = self.limits.yaw_rate_max_rad_s * dt_s
+            self._yaw_ref = wrap_pi(self._yaw_ref + max(-step, min(step, err)))
+        psi = state.euler_rad[2]
+        return psi + wrap_pi(self._yaw_ref - psi)
