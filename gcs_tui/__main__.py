@@ -1,0 +1,81 @@
+"""``trirotor-gcs [CONNECTION]`` / ``python -m gcs_tui``: start the terminal ground station."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from gcs_tui.connection import (
+    DEFAULT_CONNECTION,
+    ConnectionStringError,
+    LinkOpenError,
+    parse_connection,
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="trirotor-gcs",
+        description="Terminal ground station for MAVLink vehicles (trirotor-sitl, PX4, ArduPilot).",
+        epilog="Keys: ? for help inside the program. Examples: trirotor-gcs; "
+        "trirotor-gcs udpout:127.0.0.1:14555; trirotor-gcs /dev/ttyUSB0:57600",
+    )
+    p.add_argument(
+        "connection",
+        nargs="?",
+        default=DEFAULT_CONNECTION,
+        help=f"udpin:HOST:PORT (listen, default {DEFAULT_CONNECTION}), udpout:HOST:PORT "
+        "(send first), serial:DEVICE[:BAUD] or /dev/DEVICE[:BAUD]",
+    )
+    p.add_argument(
+        "--link-timeout",
+        type=float,
+        default=3.5,
+        metavar="S",
+        help="seconds without heartbeat before LINK LOST (default 3.5, as QGroundControl)",
+    )
+    p.add_argument(
+        "--history", type=float, default=120.0, metavar="S", help="plot history kept (s)"
+    )
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        spec = parse_connection(args.connection)
+    except ConnectionStringError as exc:
+        print(f"trirotor-gcs: {exc}", file=sys.stderr)
+        return 2
+    if not (0.5 <= args.link_timeout <= 120.0):
+        print("trirotor-gcs: --link-timeout must lie in 0.5..120 s", file=sys.stderr)
+        return 2
+    if not (5.0 <= args.history <= 3600.0):
+        print("trirotor-gcs: --history must lie in 5..3600 s", file=sys.stderr)
+        return 2
+
+    from gcs_tui.app import GcsApp
+    from gcs_tui.link import MavClient
+    from gcs_tui.store import TelemetryStore
+
+    store = TelemetryStore(history_s=args.history, link_timeout_s=args.link_timeout)
+    client = None
+    error = ""
+    try:
+        client = MavClient(spec, store, clock=time.monotonic)
+    except LinkOpenError as exc:
+        error = exc.strerror or str(exc)
+    if client is not None:
+        client.start()
+    app = GcsApp(store, client, str(spec), link_error=error)
+    try:
+        app.run()
+    finally:
+        if client is not None:
+            client.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Screens of the ground station: dashboard, internals, parameters, mission, offboard."""

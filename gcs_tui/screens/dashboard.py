@@ -1,0 +1,114 @@
+"""Screen 1: link, vehicle, attitude, horizon, live plots, F-Hybrid summary, messages."""
+
+from __future__ import annotations
+
+from rich.text import Text
+from textual.app import ComposeResult
+from textual.containers import Horizontal, Vertical
+from textual.widgets import Footer, RichLog, Static
+
+from gcs_tui.screens.base import GcsScreen, LinkBanner
+from gcs_tui.store import VehicleView, internals_group
+from gcs_tui.widgets.panels import (
+    AttitudePanel,
+    HorizonView,
+    LinkPanel,
+    PlotView,
+    VehiclePanel,
+    format_log_line,
+)
+
+
+class InternalsSummary(Static):
+    """Latest F-Hybrid internals (NAMED_VALUE_FLOAT / DEBUG_VECT), grouped, on one panel."""
+
+    DEFAULT_CSS = "InternalsSummary { border: round $accent; padding: 0 1; height: 1fr; }"
+
+    def __init__(self, **kw) -> None:
+        super().__init__(**kw)
+        self.border_title = "F-Hybrid internals (2)"
+        self._last: dict[str, float] = {}
+
+    def show(self, v: VehicleView) -> None:
+        if v.internals == self._last:
+            return
+        self._last = v.internals
+        if not v.internals:
+            self.update(Text("the vehicle sends no\nNAMED_VALUE_FLOAT yet", style="grey50"))
+            return
+        groups: dict[str, list[tuple[str, float]]] = {}
+        for name, val in sorted(v.internals.items()):
+            groups.setdefault(internals_group(name), []).append((name, val))
+        t = Text()
+        for g, items in groups.items():
+            t.append(f"{g}", style="bold cyan")
+            for name, val in items:
+                short = name[len(g) :].lstrip("_./:") or name
+                t.append(f" {short}=", style="grey62")
+                t.append(f"{val:.3g}")
+            t.append("\n")
+        self.update(t)
+
+
+class DashboardScreen(GcsScreen):
+    """The pilot's main view."""
+
+    DEFAULT_CSS = """
+    DashboardScreen #top { height: 10; }
+    DashboardScreen #top > * { height: 100%; }
+    DashboardScreen LinkPanel { width: 38; }
+    DashboardScreen VehiclePanel { width: 36; }
+    DashboardScreen AttitudePanel { width: 1fr; }
+    DashboardScreen #left { width: 38; }
+    DashboardScreen HorizonView { height: 13; }
+    DashboardScreen #plots { width: 1fr; }
+    DashboardScreen .plotrow { height: 1fr; }
+    DashboardScreen #log { height: 8; border: round $primary; }
+    """
+
+    def compose(self) -> ComposeResult:
+        yield LinkBanner()
+        with Horizontal(id="top"):
+            yield LinkPanel(self.gcs.connection_label)
+            yield VehiclePanel()
+            yield AttitudePanel()
+        with Horizontal(id="middle"):
+            with Vertical(id="left"):
+                yield HorizonView()
+                yield InternalsSummary()
+            with Vertical(id="plots"):
+                with Horizontal(classes="plotrow"):
+                    yield PlotView(
+                        "roll", [("roll", "roll"), ("roll_sp", "sp")], "deg", 2.0, id="p-roll"
+                    )
+                    yield PlotView(
+                        "pitch", [("pitch", "pitch"), ("pitch_sp", "sp")], "deg", 2.0, id="p-pitch"
+                    )
+                with Horizontal(classes="plotrow"):
+                    yield PlotView(
+                        "yaw", [("yaw", "yaw"), ("yaw_sp", "sp")], "deg", 2.0, id="p-yaw"
+                    )
+                    yield PlotView("altitude", [("alt", "alt")], "m", 1.0, id="p-alt")
+        log = RichLog(id="log", wrap=False, markup=False, max_lines=500)
+        log.border_title = "Messages"
+        yield log
+        yield Footer()
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._log_seq = 0
+
+    def redraw(self, v: VehicleView, now_s: float) -> None:
+        self.query_one(LinkPanel).show(v, self.gcs.link_error)
+        self.query_one(VehiclePanel).show(v)
+        self.query_one(AttitudePanel).show(v)
+        self.query_one(HorizonView).show(v)
+        self.query_one(InternalsSummary).show(v)
+        store = self.gcs.store
+        for plot in self.query(PlotView):
+            data = store.window([k for k, _ in plot.series], now_s - plot.window_s)
+            plot.feed(data, now_s)
+        log = self.query_one(RichLog)
+        for line in store.messages_after(self._log_seq):
+            log.write(format_log_line(line, self.gcs.t_ref))
+            self._log_seq = line.seq

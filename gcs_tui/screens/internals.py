@@ -1,0 +1,79 @@
+"""Screen 2: every NAMED_VALUE_FLOAT / DEBUG_VECT series, one live plot per name group."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.containers import VerticalScroll
+from textual.widgets import Footer, Static
+
+from gcs_tui.screens.base import GcsScreen, LinkBanner
+from gcs_tui.store import VehicleView, internals_group
+from gcs_tui.widgets.panels import PlotView
+
+WINDOWS_S = (5.0, 10.0, 20.0, 30.0, 60.0, 120.0)
+
+
+def group_names(names: list[str]) -> dict[str, list[str]]:
+    """Series names by plot group, groups and members sorted."""
+    groups: dict[str, list[str]] = {}
+    for n in sorted(names):
+        groups.setdefault(internals_group(n), []).append(n)
+    return groups
+
+
+class InternalsScreen(GcsScreen):
+    """Live plots of the controller's internals, as many as the vehicle sends."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("plus,equals_sign", "window(1)", "longer"),
+        Binding("minus", "window(-1)", "shorter"),
+    ]
+    DEFAULT_CSS = """
+    InternalsScreen #groups { height: 1fr; }
+    InternalsScreen PlotView { height: 10; }
+    InternalsScreen #hint { height: 1; color: $text-muted; padding: 0 1; }
+    """
+
+    def compose(self) -> ComposeResult:
+        yield LinkBanner()
+        yield Static(
+            "F-Hybrid internals: adaptive RST parameters and fuzzy gains G_R/G_S/G_T, "
+            "as the vehicle reports them (NAMED_VALUE_FLOAT / DEBUG_VECT).",
+            id="hint",
+        )
+        yield VerticalScroll(id="groups")
+        yield Footer()
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._window_i = 2
+        self._plots: dict[str, PlotView] = {}
+        self._empty = Static("No NAMED_VALUE_FLOAT or DEBUG_VECT received from this vehicle yet.")
+
+    def on_mount(self) -> None:
+        self.query_one("#groups").mount(self._empty)
+
+    def action_window(self, step: int) -> None:
+        self._window_i = max(0, min(len(WINDOWS_S) - 1, self._window_i + step))
+        for p in self._plots.values():
+            p.window_s = WINDOWS_S[self._window_i]
+
+    def redraw(self, v: VehicleView, now_s: float) -> None:
+        store = self.gcs.store
+        groups = group_names(store.internal_names())
+        box = self.query_one("#groups")
+        for g, members in groups.items():
+            plot = self._plots.get(g)
+            if plot is None or [k for k, _ in plot.series] != members:
+                if plot is not None:
+                    plot.remove()
+                labels = [(m, m[len(g) :].lstrip("_./:") or m) for m in members]
+                plot = PlotView(g, labels, "", 0.01, WINDOWS_S[self._window_i])
+                self._plots[g] = plot
+                box.mount(plot)
+                if self._empty.parent is not None:
+                    self._empty.remove()
+            plot.feed(store.window(members, now_s - plot.window_s), now_s)

@@ -1,0 +1,230 @@
+"""Screen 5: attitude setpoints streamed as SET_ATTITUDE_TARGET at 20 Hz (OFFBOARD).
+
+Streaming runs only while this screen is shown: leaving it (or losing the link) stops it at
+once, so the vehicle's offboard timeout (0.5 s) drops it into its safe mode.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from rich.table import Table
+from rich.text import Text
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.containers import Horizontal, Vertical
+from textual.widgets import Footer, Static
+
+from gcs_tui.link import NoVehicleError
+from gcs_tui.screens.base import GcsScreen, LinkBanner
+from gcs_tui.screens.modals import PromptScreen
+from gcs_tui.store import VehicleView
+from gcs_tui.widgets.panels import HorizonView, PlotView
+
+ROLL_STEP_DEG = 1.0
+YAW_STEP_DEG = 5.0
+THRUST_STEP = 0.02
+HOVER_THRUST_PARAMS = ("MPC_THR_HOVER", "HOVER_THRUST", "MOT_THST_HOVER")
+
+
+def parse_setpoint(text: str) -> tuple[float, float, float, float]:
+    """'roll pitch yaw [thrust]' in degrees (thrust 0..1) -> numbers, or ValueError."""
+    parts = text.replace(",", " ").split()
+    if len(parts) not in (3, 4):
+        raise ValueError("type: roll pitch yaw [thrust], e.g. 5 0 90 0.5")
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise ValueError("all four values must be numbers") from None
+    if any(v != v or v in (float("inf"), float("-inf")) for v in vals):
+        raise ValueError("NaN and infinity are not setpoints")
+    roll, pitch, yaw = vals[:3]
+    thrust = vals[3] if len(vals) == 4 else -1.0
+    if abs(roll) > 45 or abs(pitch) > 45:
+        raise ValueError("roll and pitch must stay within ±45°")
+    if len(vals) == 4 and not 0.0 <= thrust <= 1.0:
+        raise ValueError("thrust must lie in 0..1")
+    return roll, pitch, yaw, thrust
+
+
+class OffboardScreen(GcsScreen):
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("left", "nudge(0, -1)", "roll-", show=False),
+        Binding("right", "nudge(0, 1)", "roll+", show=False),
+        Binding("up", "nudge(1, 1)", "pitch+", show=False),
+        Binding("down", "nudge(1, -1)", "pitch-", show=False),
+        Binding("left_square_bracket", "nudge(2, -1)", "yaw-", show=False),
+        Binding("right_square_bracket", "nudge(2, 1)", "yaw+", show=False),
+        Binding("plus,equals_sign", "nudge(3, 1)", "thrust+", show=False),
+        Binding("minus", "nudge(3, -1)", "thrust-", show=False),
+        Binding("0", "level", "level"),
+        Binding("e", "enter", "type setpoint"),
+        Binding("space", "toggle", "stream on/off"),
+        Binding("o", "offboard", "stream + OFFBOARD"),
+    ]
+    DEFAULT_CSS = """
+    OffboardScreen #obody { height: 1fr; }
+    OffboardScreen HorizonView { width: 48; height: 1fr; }
+    OffboardScreen #oright { width: 1fr; }
+    OffboardScreen #ostate { height: 12; border: round $accent; padding: 0 1; }
+    OffboardScreen PlotView { height: 1fr; }
+    """
+
+    def compose(self) -> ComposeResult:
+        yield LinkBanner()
+        with Horizontal(id="obody"):
+            yield HorizonView()
+            with Vertical(id="oright"):
+                yield Static("", id="ostate")
+                yield PlotView(
+                    "roll", [("roll", "roll"), ("roll_sp", "sp")], "deg", 2.0, id="o-roll"
+                )
+                yield PlotView(
+                    "pitch", [("pitch", "pitch"), ("pitch_sp", "sp")], "deg", 2.0, id="o-pitch"
+                )
+        yield Footer()
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._target_set = False
+        self._message = "Space streams the setpoint below; o also switches to OFFBOARD."
+
+    def on_mount(self) -> None:
+        self.query_one("#ostate").border_title = "Offboard attitude setpoint"
+
+    @property
+    def streamer(self):
+        c = self.gcs.client
+        return None if c is None else c.offboard
+
+    def on_screen_suspend(self) -> None:
+        if self.streamer is not None and self.streamer.running:
+            self.streamer.stop("left the offboard screen")
+            self.gcs.log(5, "offboard streaming stopped: left the offboard screen")
+
+    def _init_target(self) -> None:
+        """Start from the current attitude (yaw) and the vehicle's hover thrust if it has one."""
+        if self._target_set or self.streamer is None:
+            return
+        v = self.gcs.store.view(self.gcs.clock())
+        thrust = 0.5
+        for name in HOVER_THRUST_PARAMS:
+            e = self.gcs.store.param(name)
+            if e is not None and 0.0 < e.value < 1.0:
+                thrust = e.value
+                break
+        self.streamer.set_target(0.0, 0.0, v.yaw_deg or 0.0, thrust)
+        self._target_set = True
+
+    def action_nudge(self, axis: int, sign: int) -> None:
+        s = self.streamer
+        if s is None:
+            return
+        self._init_target()
+        tgt = list(s.target())
+        step = (ROLL_STEP_DEG, ROLL_STEP_DEG, YAW_STEP_DEG, THRUST_STEP)[axis]
+        tgt[axis] += sign * step
+        lim = (45.0, 45.0, 1e9, 1.0)[axis]
+        tgt[axis] = max(-lim if axis < 3 else 0.0, min(lim, tgt[axis]))
+        s.set_target(*tgt)
+
+    def action_level(self) -> None:
+        s = self.streamer
+        if s is not None:
+            self._init_target()
+            _, _, yaw, thrust = s.target()
+            s.set_target(0.0, 0.0, yaw, thrust)
+
+    def action_enter(self) -> None:
+        s = self.streamer
+        if s is None:
+            return
+        self._init_target()
+
+        def check(text: str) -> str:
+            try:
+                parse_setpoint(text)
+            except ValueError as exc:
+                return str(exc)
+            return ""
+
+        def done(text: str | None) -> None:
+            if text is None:
+                return
+            roll, pitch, yaw, thrust = parse_setpoint(text)
+            s.set_target(roll, pitch, yaw, thrust if thrust >= 0 else s.target()[3])
+
+        r, p, y, t = s.target()
+        self.app.push_screen(
+            PromptScreen(
+                "Setpoint: roll pitch yaw [deg] thrust [0..1]", f"{r:g} {p:g} {y:g} {t:.2f}", check
+            ),
+            done,
+        )
+
+    def action_toggle(self) -> None:
+        s = self.streamer
+        if s is None:
+            self._message = "no link"
+            return
+        if s.running:
+            s.stop("stopped by the pilot")
+            self.gcs.log(5, "offboard streaming stopped by the pilot")
+            return
+        self._start()
+
+    def _start(self) -> bool:
+        s = self.streamer
+        if s is None:
+            return False
+        self._init_target()
+        try:
+            s.start()
+        except NoVehicleError as exc:
+            self._message = str(exc)
+            return False
+        self.gcs.log(6, "offboard streaming SET_ATTITUDE_TARGET at 20 Hz")
+        return True
+
+    def action_offboard(self) -> None:
+        if self.streamer is not None and (self.streamer.running or self._start()):
+            self.gcs.action_set_mode_named("OFFBOARD")
+
+    def redraw(self, v: VehicleView, now_s: float) -> None:
+        s = self.streamer
+        self.query_one(HorizonView).show(v)
+        for plot in self.query(PlotView):
+            plot.feed(
+                self.gcs.store.window([k for k, _ in plot.series], now_s - plot.window_s), now_s
+            )
+        tab = Table.grid(padding=(0, 2))
+        tab.add_column(style="grey62")
+        tab.add_column(justify="right", style="bold magenta")
+        tab.add_column(justify="right", style="bold")
+        tab.add_row("", "target", "vehicle")
+        if s is not None:
+            r, p, y, t = s.target()
+            tab.add_row("roll", f"{r:+.1f}°", _d(v.roll_deg))
+            tab.add_row("pitch", f"{p:+.1f}°", _d(v.pitch_deg))
+            tab.add_row("yaw", f"{y:+.1f}°", _d(v.yaw_deg))
+            tab.add_row("thrust", f"{t:.2f}", "—" if v.thrust_sp is None else f"{v.thrust_sp:.2f}")
+        state = Text()
+        if s is not None and s.running:
+            state.append(" STREAMING 20 Hz ", style="bold black on green")
+            state.append(f"  {s.sent} sent")
+        else:
+            state.append(" NOT STREAMING ", style="bold white on grey30")
+            if s is not None and s.stop_reason:
+                state.append(f"  ({s.stop_reason})", style="yellow")
+        state.append("   mode ")
+        state.append(v.mode, style="bold cyan")
+        state.append("  ARMED" if v.armed else "  disarmed", style="red" if v.armed else "green")
+        hint = Text(f"\n{self._message}\n←/→ roll  ↑/↓ pitch  [ ] yaw  +/- thrust  0 level  e type",
+                    style="grey62")  # fmt: skip
+        from rich.console import Group
+
+        self.query_one("#ostate", Static).update(Group(state, tab, hint))
+
+
+def _d(v: float | None) -> str:
+    return "—" if v is None else f"{v:+.1f}°"

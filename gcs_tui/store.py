@@ -1,0 +1,560 @@
+"""The thread-safe telemetry store between the link's reader thread and the UI.
+
+The reader thread calls :meth:`TelemetryStore.ingest` for every MAVLink message (250 Hz and
+more); the app takes a :meth:`TelemetryStore.view` and plot windows at its own 10-30 Hz redraw
+rate. Ingest only updates numbers and appends to ring buffers, so it never waits on the UI.
+Times are seconds on the caller's clock (monotonic in the app, fixed numbers in tests).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections import deque
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+MAV_COMP_ID_AUTOPILOT1 = 1
+MAV_TYPE_GCS = 6
+MAV_SYS_STATUS_PREARM_CHECK = 0x10000000
+MAV_MODE_FLAG_SAFETY_ARMED = 128
+
+LANDED_STATES = {0: "unknown", 1: "on ground", 2: "in air", 3: "taking off", 4: "landing"}
+GPS_FIX = {0: "no GPS", 1: "no fix", 2: "2D", 3: "3D", 4: "DGPS", 5: "RTK float", 6: "RTK fixed"}
+SEVERITY_NAMES = ("EMERG", "ALERT", "CRIT", "ERROR", "WARN", "NOTICE", "INFO", "DEBUG")
+MAV_RESULT = {
+    0: "ACCEPTED",
+    1: "TEMPORARILY_REJECTED",
+    2: "DENIED",
+    3: "UNSUPPORTED",
+    4: "FAILED",
+    5: "IN_PROGRESS",
+    6: "CANCELLED",
+}
+PLOT_RATE_HZ = 50.0  # plot series keep at most this many samples per second
+PREARM_WORDS = ("prearm", "pre-arm", "preflight", "arming denied", "arm denied", "not ready")
+
+
+class RingSeries:
+    """A fixed-capacity time series (seconds, value) kept in two numpy ring buffers."""
+
+    def __init__(self, capacity: int, min_interval_s: float = 1.0 / PLOT_RATE_HZ) -> None:
+        self._t = np.zeros(capacity)
+        self._v = np.zeros(capacity)
+        self._n = 0  # samples written in total
+        self._min_dt = min_interval_s
+        self._last_t = -math.inf
+
+    def append(self, t_s: float, value: float) -> None:
+        """Add a sample unless it comes sooner than the decimation interval after the last."""
+        if t_s - self._last_t < self._min_dt or not math.isfinite(value):
+            return
+        i = self._n % len(self._t)
+        self._t[i] = t_s
+        self._v[i] = value
+        self._n += 1
+        self._last_t = t_s
+
+    def __len__(self) -> int:
+        return min(self._n, len(self._t))
+
+    def window(self, t0_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of the samples with time >= t0_s, oldest first."""
+        cap = len(self._t)
+        if self._n <= cap:
+            t, v = self._t[: self._n], self._v[: self._n]
+        else:
+            i = self._n % cap
+            t = np.concatenate((self._t[i:], self._t[:i]))
+            v = np.concatenate((self._v[i:], self._v[:i]))
+        k = int(np.searchsorted(t, t0_s, side="left"))
+        return t[k:].copy(), v[k:].copy()
+
+    def last(self) -> float | None:
+        if self._n == 0:
+            return None
+        return float(self._v[(self._n - 1) % len(self._t)])
+
+
+@dataclass(frozen=True)
+class LogLine:
+    """One line of the messages log. ``severity`` is MAV_SEVERITY (0 emergency .. 7 debug)."""
+
+    seq: int
+    t_s: float
+    severity: int
+    text: str
+    source: str  # "vehicle" (STATUSTEXT), "ack" (COMMAND_ACK) or "gcs" (this program)
+
+
+@dataclass(frozen=True)
+class ParamEntry:
+    """A parameter as the vehicle last reported it (PARAM_VALUE)."""
+
+    name: str
+    value: float
+    type: int
+    index: int
+
+
+@dataclass(frozen=True)
+class VehicleView:
+    """A consistent copy of everything the screens show, taken under the store's lock.
+
+    Angles are degrees (the user edge), altitude metres up-positive above home, speeds m/s.
+    ``None`` means the vehicle has not sent that value yet.
+    """
+
+    now_s: float = 0.0
+    connected: bool = False  # a heartbeat arrived within the link timeout
+    ever_connected: bool = False
+    heartbeat_age_s: float | None = None
+    packet_rate_hz: float = 0.0
+    packets: int = 0
+    lost: int = 0
+    bad_data: int = 0
+    system_id: int | None = None
+    component_id: int | None = None
+    autopilot: int | None = None
+    mav_type: int | None = None
+    base_mode: int = 0
+    custom_mode: int = 0
+    armed: bool = False
+    mode: str = "-"
+    system_status: int | None = None
+    landed_state: int | None = None
+    battery_v: float | None = None
+    battery_a: float | None = None
+    battery_pct: float | None = None
+    gps_fix: int | None = None
+    gps_sats: int | None = None
+    prearm_ok: bool | None = None
+    prearm_reasons: tuple[str, ...] = ()
+    roll_deg: float | None = None
+    pitch_deg: float | None = None
+    yaw_deg: float | None = None
+    rollspeed_dps: float | None = None
+    pitchspeed_dps: float | None = None
+    yawspeed_dps: float | None = None
+    roll_sp_deg: float | None = None
+    pitch_sp_deg: float | None = None
+    yaw_sp_deg: float | None = None
+    thrust_sp: float | None = None
+    alt_m: float | None = None  # above home
+    alt_amsl_m: float | None = None
+    climb_m_s: float | None = None
+    groundspeed_m_s: float | None = None
+    heading_deg: float | None = None
+    lat_deg: float | None = None
+    lon_deg: float | None = None
+    north_m: float | None = None
+    east_m: float | None = None
+    home_lat_deg: float | None = None
+    home_lon_deg: float | None = None
+    home_alt_m: float | None = None
+    mission_seq: int | None = None
+    mission_total: int | None = None
+    mission_reached: tuple[int, ...] = ()
+    param_count: int | None = None
+    params_received: int = 0
+    internals: dict[str, float] = field(default_factory=dict)
+
+
+def quaternion_to_euler_deg(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """Euler ZYX (roll, pitch, yaw) in degrees from a scalar-first unit quaternion (FRD/NED)."""
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    s = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
+    pitch = math.asin(s)
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return math.degrees(roll), math.degrees(pitch), math.degrees(yaw)
+
+
+def internals_group(name: str) -> str:
+    """The plot group of a NAMED_VALUE_FLOAT / DEBUG_VECT series name.
+
+    Names share a group when they share the text before the first separator ('_', '.', '/',
+    ':'), e.g. ``GR_roll`` and ``GR_pitch`` -> ``GR``; a name without a separator is its own
+    group with its trailing digits dropped (``theta1``, ``theta2`` -> ``theta``).
+    """
+    if len(name) > 2 and name[-2] == "." and name[-1] in "xyz":
+        return name[:-2]  # the three axes of one DEBUG_VECT
+    for sep in ("_", ".", "/", ":"):
+        head, found, _ = name.partition(sep)
+        if found and head:
+            return head
+    stripped = name.rstrip("0123456789")
+    return stripped or name
+
+
+def _f(value: Any) -> float | None:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
+class TelemetryStore:
+    """Latest vehicle state, plot series, messages and parameters, shared across threads."""
+
+    def __init__(self, history_s: float = 120.0, link_timeout_s: float = 3.5) -> None:
+        self.history_s = history_s
+        self.link_timeout_s = link_timeout_s
+        self._lock = threading.RLock()
+        self._cap = int(history_s * PLOT_RATE_HZ) + 16
+        self._view = VehicleView()
+        self._series: dict[str, RingSeries] = {}
+        self._internals: dict[str, RingSeries] = {}
+        self._internals_latest: dict[str, float] = {}
+        self._log: deque[LogLine] = deque(maxlen=1000)
+        self._log_seq = 0
+        self._params: dict[str, ParamEntry] = {}
+        self._param_indices: set[int] = set()
+        self._reached: set[int] = set()
+        self._prearm: deque[tuple[float, str]] = deque(maxlen=6)
+        self._chunks: dict[int, list[str]] = {}
+        self._last_hb_s: float | None = None
+        self._packets = 0
+        self._rate_marks: deque[tuple[float, int]] = deque()
+        self._seq: dict[tuple[int, int], int] = {}
+        self._lost = 0
+        self._bad = 0
+        self._have_vfr = False
+        self._have_global = False
+        self.version = 0  # bumps on every change, so the UI redraws only when needed
+
+    # ----------------------------------------------------------------------------- writing
+    def ingest(self, msg: Any, now_s: float) -> None:
+        """Fold one pymavlink message received at ``now_s`` into the store."""
+        mtype = msg.get_type()
+        with self._lock:
+            self.version += 1
+            if mtype == "BAD_DATA":
+                self._bad += 1
+                return
+            self._packets += 1
+            self._count_loss(msg)
+            sysid = msg.get_srcSystem()
+            v = self._view
+            if mtype == "HEARTBEAT":
+                self._heartbeat(msg, now_s)
+                return
+            if v.system_id is not None and sysid != v.system_id:
+                return  # another vehicle or a ground station on the same link
+            handler = _HANDLERS.get(mtype)
+            if handler is not None:
+                handler(self, msg, now_s)
+
+    def log(self, severity: int, text: str, now_s: float, source: str = "gcs") -> None:
+        """Add a line to the messages log (used for this program's own events too)."""
+        with self._lock:
+            self._log_seq += 1
+            self._log.append(LogLine(self._log_seq, now_s, int(severity), text, source))
+            self.version += 1
+
+    def set_mission_progress_reset(self) -> None:
+        """Forget reached items (after an upload, clear or new download)."""
+        with self._lock:
+            self._reached.clear()
+            self.version += 1
+
+    def _count_loss(self, msg: Any) -> None:
+        key = (msg.get_srcSystem(), msg.get_srcComponent())
+        seq = msg.get_seq()
+        last = self._seq.get(key)
+        if last is not None:
+            gap = (seq - last - 1) % 256
+            if gap < 128:  # a larger jump is a restart or reordering, not loss
+                self._lost += gap
+        self._seq[key] = seq
+
+    def _heartbeat(self, msg: Any, now_s: float) -> None:
+        from gcs_tui.modes import decode_mode
+
+        if msg.get_srcComponent() != MAV_COMP_ID_AUTOPILOT1 or msg.type == MAV_TYPE_GCS:
+            return  # QGC's rule: only the autopilot component defines the vehicle
+        v = self._view
+        if v.system_id is not None and msg.get_srcSystem() != v.system_id:
+            return
+        armed = bool(msg.base_mode & MAV_MODE_FLAG_SAFETY_ARMED)
+        if armed:
+            self._prearm.clear()
+        self._last_hb_s = now_s
+        self._view = replace(
+            v,
+            system_id=msg.get_srcSystem(),
+            component_id=msg.get_srcComponent(),
+            autopilot=msg.autopilot,
+            mav_type=msg.type,
+            base_mode=msg.base_mode,
+            custom_mode=msg.custom_mode,
+            armed=armed,
+            mode=decode_mode(msg.autopilot, msg.type, msg.base_mode, msg.custom_mode),
+            system_status=msg.system_status,
+            ever_connected=True,
+        )
+
+    def _update(self, **kw: Any) -> None:
+        self._view = replace(self._view, **kw)
+
+    def _series_add(self, name: str, t_s: float, value: float | None) -> None:
+        if value is None:
+            return
+        s = self._series.get(name)
+        if s is None:
+            s = self._series[name] = RingSeries(self._cap)
+        s.append(t_s, value)
+
+    def _statustext(self, msg: Any, now_s: float) -> None:
+        text = msg.text if isinstance(msg.text, str) else msg.text.decode("utf-8", "replace")
+        text = text.rstrip("\x00")
+        chunk_id = getattr(msg, "id", 0) or 0
+        if chunk_id:
+            parts = self._chunks.setdefault(chunk_id, [])
+            parts.append(text)
+            if len(text) >= 50 and len(parts) < 8:  # a full chunk: more follow
+                return
+            text = "".join(self._chunks.pop(chunk_id))
+        low = text.lower()
+        if any(w in low for w in PREARM_WORDS):
+            self._prearm.append((now_s, text))
+        self._log_seq += 1
+        self._log.append(LogLine(self._log_seq, now_s, int(msg.severity), text, "vehicle"))
+
+    def _command_ack(self, msg: Any, now_s: float) -> None:
+        from gcs_tui.commands import command_name
+
+        result = MAV_RESULT.get(msg.result, str(msg.result))
+        sev = 6 if msg.result in (0, 5) else 4 if msg.result == 1 else 3
+        self._log_seq += 1
+        line = f"{command_name(msg.command)}: {result}"
+        self._log.append(LogLine(self._log_seq, now_s, sev, line, "ack"))
+
+    def _param_value(self, msg: Any, now_s: float) -> None:
+        name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
+        name = name.rstrip("\x00")
+        self._params[name] = ParamEntry(
+            name, float(msg.param_value), msg.param_type, msg.param_index
+        )
+        if 0 <= msg.param_index < 65535:
+            self._param_indices.add(msg.param_index)
+        self._update(param_count=msg.param_count, params_received=len(self._param_indices))
+
+    def _named_value(self, msg: Any, now_s: float) -> None:
+        name = msg.name if isinstance(msg.name, str) else msg.name.decode()
+        self._internal(name.rstrip("\x00"), now_s, _f(msg.value))
+
+    def _debug_vect(self, msg: Any, now_s: float) -> None:
+        name = msg.name if isinstance(msg.name, str) else msg.name.decode()
+        name = name.rstrip("\x00")
+        for axis in ("x", "y", "z"):
+            self._internal(f"{name}.{axis}", now_s, _f(getattr(msg, axis)))
+
+    def _internal(self, name: str, now_s: float, value: float | None) -> None:
+        if value is None or not name:
+            return
+        s = self._internals.get(name)
+        if s is None:
+            s = self._internals[name] = RingSeries(self._cap)
+        s.append(now_s, value)
+        self._internals_latest[name] = value
+
+    # ----------------------------------------------------------------------------- reading
+    @property
+    def system_id(self) -> int | None:
+        """The vehicle's system id once its autopilot heartbeat arrived."""
+        return self._view.system_id
+
+    def view(self, now_s: float) -> VehicleView:
+        """A consistent copy of the state for drawing at ``now_s``."""
+        with self._lock:
+            age = None if self._last_hb_s is None else max(0.0, now_s - self._last_hb_s)
+            reasons = tuple(t for ts, t in self._prearm if now_s - ts < 30.0)
+            return replace(
+                self._view,
+                now_s=now_s,
+                heartbeat_age_s=age,
+                connected=age is not None and age < self.link_timeout_s,
+                packet_rate_hz=self._rate(now_s),
+                packets=self._packets,
+                lost=self._lost,
+                bad_data=self._bad,
+                prearm_reasons=reasons,
+                mission_reached=tuple(sorted(self._reached)),
+                internals=dict(self._internals_latest),
+            )
+
+    def _rate(self, now_s: float) -> float:
+        marks = self._rate_marks
+        if not marks or now_s - marks[-1][0] >= 0.1:
+            marks.append((now_s, self._packets))
+        while len(marks) > 2 and now_s - marks[0][0] > 2.0:
+            marks.popleft()
+        t0, n0 = marks[0]
+        if now_s - t0 < 0.5:
+            return 0.0 if len(marks) < 2 else (self._packets - n0) / max(now_s - t0, 1e-3)
+        return (self._packets - n0) / (now_s - t0)
+
+    def window(self, names: list[str], t0_s: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Plot samples since ``t0_s`` for each known series name (vehicle or internals)."""
+        with self._lock:
+            out = {}
+            for n in names:
+                s = self._series.get(n) or self._internals.get(n)
+                if s is not None:
+                    out[n] = s.window(t0_s)
+            return out
+
+    def internal_names(self) -> list[str]:
+        with self._lock:
+            return sorted(self._internals)
+
+    def messages_after(self, seq: int) -> list[LogLine]:
+        """Log lines newer than ``seq`` (pass the last seq you drew; 0 for all)."""
+        with self._lock:
+            return [line for line in self._log if line.seq > seq]
+
+    def params(self) -> dict[str, ParamEntry]:
+        with self._lock:
+            return dict(self._params)
+
+    def param(self, name: str) -> ParamEntry | None:
+        with self._lock:
+            return self._params.get(name)
+
+    def missing_param_indices(self) -> list[int]:
+        with self._lock:
+            count = self._view.param_count
+            if not count:
+                return []
+            return [i for i in range(count) if i not in self._param_indices]
+
+    def clear_params(self) -> None:
+        with self._lock:
+            self._params.clear()
+            self._param_indices.clear()
+            self._update(param_count=None, params_received=0)
+            self.version += 1
+
+
+def _attitude(store: TelemetryStore, msg: Any, now_s: float) -> None:
+    r, p, y = (math.degrees(msg.roll), math.degrees(msg.pitch), math.degrees(msg.yaw))
+    store._update(
+        roll_deg=r,
+        pitch_deg=p,
+        yaw_deg=y,
+        rollspeed_dps=math.degrees(msg.rollspeed),
+        pitchspeed_dps=math.degrees(msg.pitchspeed),
+        yawspeed_dps=math.degrees(msg.yawspeed),
+    )
+    store._series_add("roll", now_s, r)
+    store._series_add("pitch", now_s, p)
+    store._series_add("yaw", now_s, y)
+
+
+def _attitude_target(store: TelemetryStore, msg: Any, now_s: float) -> None:
+    q = [float(c) for c in msg.q]
+    if not all(math.isfinite(c) for c in q) or abs(sum(c * c for c in q) - 1.0) > 0.1:
+        return  # type_mask may mark the attitude as ignored (zeros or NaN)
+    r, p, y = quaternion_to_euler_deg(*q)
+    store._update(roll_sp_deg=r, pitch_sp_deg=p, yaw_sp_deg=y, thrust_sp=_f(msg.thrust))
+    store._series_add("roll_sp", now_s, r)
+    store._series_add("pitch_sp", now_s, p)
+    store._series_add("yaw_sp", now_s, y)
+
+
+def _global_position(store: TelemetryStore, msg: Any, now_s: float) -> None:
+    store._have_global = True
+    alt = msg.relative_alt / 1000.0
+    store._update(
+        lat_deg=msg.lat / 1e7,
+        lon_deg=msg.lon / 1e7,
+        alt_amsl_m=msg.alt / 1000.0,
+        alt_m=alt,
+        climb_m_s=-msg.vz / 100.0,
+        heading_deg=None if msg.hdg == 65535 else msg.hdg / 100.0,
+    )
+    store._series_add("alt", now_s, alt)
+
+
+def _vfr_hud(store: TelemetryStore, msg: Any, now_s: float) -> None:
+    store._have_vfr = True
+    store._update(groundspeed_m_s=_f(msg.groundspeed), climb_m_s=_f(msg.climb))
+
+
+def _local_position(store: TelemetryStore, msg: Any, now_s: float) -> None:
+    store._update(north_m=_f(msg.x), east_m=_f(msg.y))
+    if not store._have_vfr:
+        store._update(groundspeed_m_s=math.hypot(msg.vx, msg.vy))
+    if not store._have_global:  # a vehicle without GPS still reports its local altitude
+        store._update(alt_m=-msg.z, climb_m_s=-msg.vz)
+        store._series_add("alt", now_s, -msg.z)
+
+
+def _sys_status(store: TelemetryStore, msg: Any, now_s: float) -> None:
+    present = bool(msg.onboard_control_sensors_present & MAV_SYS_STATUS_PREARM_CHECK)
+    healthy = bool(msg.onboard_control_sensors_health & MAV_SYS_STATUS_PREARM_CHECK)
+    store._update(
+        battery_v=None if msg.voltage_battery in (0, 65535) else msg.voltage_battery / 1000.0,
+        battery_a=None if msg.current_battery < 0 else msg.current_battery / 100.0,
+        battery_pct=None if msg.battery_remaining < 0 else float(msg.battery_remaining),
+        prearm_ok=healthy if present else None,
+    )
+
+
+def _battery_status(store: TelemetryStore, msg: Any, now_s: float) -> None:
+    v = store._view
+    if v.battery_v is None and msg.voltages and msg.voltages[0] not in (0, 65535):
+        store._update(battery_v=msg.voltages[0] / 1000.0)
+    if v.battery_pct is None and msg.battery_remaining >= 0:
+        store._update(battery_pct=float(msg.battery_remaining))
+
+
+def _gps_raw(store: TelemetryStore, msg: Any, now_s: float) -> None:
+    sats = None if msg.satellites_visible == 255 else msg.satellites_visible
+    store._update(gps_fix=msg.fix_type, gps_sats=sats)
+
+
+def _ext_sys_state(store: TelemetryStore, msg: Any, now_s: float) -> None:
+    store._update(landed_state=msg.landed_state)
+
+
+def _home(store: TelemetryStore, msg: Any, now_s: float) -> None:
+    store._update(
+        home_lat_deg=msg.latitude / 1e7,
+        home_lon_deg=msg.longitude / 1e7,
+        home_alt_m=msg.altitude / 1000.0,
+    )
+
+
+def _mission_current(store: TelemetryStore, msg: Any, now_s: float) -> None:
+    total = getattr(msg, "total", 0)
+    store._update(mission_seq=msg.seq, mission_total=None if total in (0, 65535) else total)
+
+
+def _mission_reached(store: TelemetryStore, msg: Any, now_s: float) -> None:
+    store._reached.add(int(msg.seq))
+
+
+_HANDLERS = {
+    "ATTITUDE": _attitude,
+    "ATTITUDE_TARGET": _attitude_target,
+    "GLOBAL_POSITION_INT": _global_position,
+    "VFR_HUD": _vfr_hud,
+    "LOCAL_POSITION_NED": _local_position,
+    "SYS_STATUS": _sys_status,
+    "BATTERY_STATUS": _battery_status,
+    "GPS_RAW_INT": _gps_raw,
+    "EXTENDED_SYS_STATE": _ext_sys_state,
+    "HOME_POSITION": _home,
+    "MISSION_CURRENT": _mission_current,
+    "MISSION_ITEM_REACHED": _mission_reached,
+    "STATUSTEXT": TelemetryStore._statustext,
+    "COMMAND_ACK": TelemetryStore._command_ack,
+    "PARAM_VALUE": TelemetryStore._param_value,
+    "NAMED_VALUE_FLOAT": TelemetryStore._named_value,
+    "NAMED_VALUE_INT": TelemetryStore._named_value,
+    "DEBUG_VECT": TelemetryStore._debug_vect,
+}

@@ -1,0 +1,99 @@
+"""An artificial horizon drawn with half-block characters (two square pixels per cell)."""
+
+from __future__ import annotations
+
+import math
+
+from rich.text import Text
+
+SKY = "#2f6fb3"
+GROUND = "#8a5a2b"
+LADDER = "#e8e8e8"
+PITCH_RANGE_DEG = 25.0  # half the screen height spans this much pitch
+
+
+def render_horizon(
+    roll_deg: float | None, pitch_deg: float | None, width: int, height: int,
+    roll_sp_deg: float | None = None, pitch_sp_deg: float | None = None,
+) -> list[Text]:  # fmt: skip
+    """``height`` lines of a horizon for roll/pitch in degrees (FRD: roll right positive).
+
+    Rolling right tilts the horizon counter-clockwise on screen; pitching up moves it down.
+    A magenta ``◆`` marks where the setpoint attitude puts the aircraft's nose.
+    """
+    if roll_deg is None or pitch_deg is None or width < 5 or height < 3:
+        return [Text(" " * max(width, 0), style="on grey15") for _ in range(max(height, 0))]
+    phi = math.radians(roll_deg)
+    px_h = 2 * height
+    cx, cy = (width - 1) / 2.0, (px_h - 1) / 2.0
+    k = (px_h / 2.0) / PITCH_RANGE_DEG  # pixels per degree of pitch
+    s, c = math.sin(phi), math.cos(phi)
+
+    def elevation(x: float, y: float) -> float:
+        """Degrees above the horizon of screen pixel (x, y) (y grows downwards)."""
+        return (-s * (x - cx) + c * -(y - cy)) / k + pitch_deg
+
+    lines: list[Text] = []
+    marks = _ladder_cells(width, height, elevation)
+    sp = None
+    if roll_sp_deg is not None and pitch_sp_deg is not None:
+        dp = (pitch_sp_deg - pitch_deg) * k
+        sp = (round(cx), round((cy - dp) / 2.0))
+    for row in range(height):
+        line = Text()
+        for col in range(width):
+            top = elevation(col, 2 * row) >= 0
+            bot = elevation(col, 2 * row + 1) >= 0
+            ch, style = _cell(top, bot)
+            if (row, col) in marks:
+                ch, style = marks[(row, col)], f"{LADDER} on {SKY if top else GROUND}"
+            if sp is not None and (col, row) == sp:
+                ch, style = "◆", f"bold magenta on {SKY if top else GROUND}"
+            line.append(ch, style=style)
+        lines.append(line)
+    mid_r = height // 2
+    mid_c = width // 2
+    plane = "━━┫●┣━━"
+    start = max(0, mid_c - len(plane) // 2)
+    row_text = lines[mid_r]
+    for i, ch in enumerate(plane):
+        col = start + i
+        if col < width:
+            bg = SKY if elevation(col, 2 * mid_r) >= 0 else GROUND
+            row_text = _replace(row_text, col, ch, f"bold yellow on {bg}")
+    lines[mid_r] = row_text
+    return lines
+
+
+def _cell(top: bool, bot: bool) -> tuple[str, str]:
+    if top and bot:
+        return " ", f"on {SKY}"
+    if not top and not bot:
+        return " ", f"on {GROUND}"
+    if top:
+        return "▀", f"{SKY} on {GROUND}"
+    return "▀", f"{GROUND} on {SKY}"
+
+
+def _ladder_cells(width: int, height: int, elevation) -> dict[tuple[int, int], str]:
+    """Cells crossed by the +-10 and +-20 degree pitch ladder rungs (short centred dashes)."""
+    marks: dict[tuple[int, int], str] = {}
+    half = max(2, width // 8)
+    for row in range(height):
+        for col in range(width):
+            if abs(col - (width - 1) / 2) > half:
+                continue
+            e_top, e_bot = elevation(col, 2 * row), elevation(col, 2 * row + 1)
+            for rung in (-20.0, -10.0, 10.0, 20.0):
+                if min(e_top, e_bot) - 2.5 <= rung <= max(e_top, e_bot) + 2.5 and (
+                    (e_top - rung) * (e_bot - rung) <= 0
+                ):
+                    marks[(row, col)] = "─"
+    return marks
+
+
+def _replace(text: Text, col: int, ch: str, style: str) -> Text:
+    out = text[:col]
+    out.append(ch, style=style)
+    out.append_text(text[col + 1 :])
+    return out

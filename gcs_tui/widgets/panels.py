@@ -1,0 +1,247 @@
+"""The dashboard's panels. Each takes a VehicleView (or store windows) and draws text."""
+
+from __future__ import annotations
+
+from rich.table import Table
+from rich.text import Text
+from textual.widget import Widget
+from textual.widgets import Static
+
+from gcs_tui.store import GPS_FIX, LANDED_STATES, SEVERITY_NAMES, LogLine, VehicleView
+from gcs_tui.widgets.braille import Trace, render_plot
+from gcs_tui.widgets.horizon import render_horizon
+
+AUTOPILOTS = {0: "generic", 3: "ArduPilot", 12: "PX4", 8: "none"}
+MAV_TYPES = {1: "fixed wing", 2: "quadrotor", 13: "hexarotor", 14: "octorotor", 15: "tricopter",
+             4: "helicopter", 10: "ground rover", 11: "boat", 6: "GCS"}  # fmt: skip
+SEVERITY_STYLE = {
+    0: "bold white on red",
+    1: "bold white on red",
+    2: "bold red",
+    3: "red",
+    4: "yellow",
+    5: "cyan",
+    6: "white",
+    7: "grey50",
+}
+SERIES_COLORS = ("cyan", "magenta", "yellow", "green", "bright_red", "bright_blue", "white")
+
+
+def _num(v: float | None, fmt: str, unit: str = "") -> str:
+    return "—" if v is None else f"{format(v, fmt)}{unit}"
+
+
+class LinkPanel(Static):
+    """Connection string, heartbeat age, packet rate, drops and bad frames."""
+
+    DEFAULT_CSS = "LinkPanel { border: round $primary; border-title-color: $text; padding: 0 1; }"
+
+    def __init__(self, connection: str, **kw) -> None:
+        super().__init__(**kw)
+        self.connection = connection
+        self.border_title = "Link"
+
+    def show(self, v: VehicleView, error: str = "") -> None:
+        t = Text()
+        t.append(self.connection + "\n", style="bold")
+        if error:
+            t.append(error, style="bold red")
+            self.update(t)
+            return
+        if v.system_id is None:
+            t.append("waiting for a vehicle heartbeat…\n", style="yellow")
+        else:
+            ap = AUTOPILOTS.get(v.autopilot or 0, f"autopilot {v.autopilot}")
+            kind = MAV_TYPES.get(v.mav_type or 0, f"type {v.mav_type}")
+            t.append(f"vehicle {v.system_id}/{v.component_id}  {ap} {kind}\n")
+        age = v.heartbeat_age_s
+        if age is None:
+            t.append("heartbeat —\n", style="grey50")
+        else:
+            style = "green" if v.connected else "bold red"
+            t.append("heartbeat ", style="default")
+            t.append(f"{age:4.1f} s ago ", style=style)
+            t.append("●\n" if v.connected else "LOST\n", style=style)
+        t.append(f"{v.packet_rate_hz:5.0f} msg/s  ")
+        t.append(f"lost {v.lost}", style="yellow" if v.lost else "default")
+        t.append("  ")
+        t.append(f"bad {v.bad_data}", style="red" if v.bad_data else "default")
+        self.update(t)
+
+
+class VehiclePanel(Static):
+    """Armed state, mode, landed state, battery, GPS and the prearm verdict with reasons."""
+
+    DEFAULT_CSS = "VehiclePanel { border: round $primary; padding: 0 1; }"
+
+    def __init__(self, **kw) -> None:
+        super().__init__(**kw)
+        self.border_title = "Vehicle"
+
+    def show(self, v: VehicleView) -> None:
+        t = Text()
+        if v.system_id is None:
+            t.append("no vehicle", style="grey50")
+            self.update(t)
+            return
+        if v.armed:
+            t.append(" ARMED ", style="bold white on red")
+        else:
+            t.append(" DISARMED ", style="bold black on green")
+        t.append(f"  {v.mode}\n", style="bold cyan")
+        landed = LANDED_STATES.get(v.landed_state, "—") if v.landed_state is not None else "—"
+        t.append(f"{landed}\n")
+        t.append("battery ")
+        pct = v.battery_pct
+        bstyle = (
+            "red"
+            if pct is not None and pct < 20
+            else "yellow"
+            if pct is not None and pct < 40
+            else "green"
+        )
+        t.append(_num(v.battery_v, ".2f", " V"), style=bstyle)
+        t.append(f"  {_num(pct, '.0f', ' %')}\n", style=bstyle)
+        fix = GPS_FIX.get(v.gps_fix, str(v.gps_fix)) if v.gps_fix is not None else "—"
+        gstyle = "green" if (v.gps_fix or 0) >= 3 else "yellow"
+        t.append("GPS ")
+        t.append(fix, style=gstyle)
+        t.append(f"  {_num(v.gps_sats, 'd')} sats\n")
+        if v.prearm_ok is True and not v.armed:
+            t.append("ready to arm ✓", style="green")
+        elif v.prearm_ok is False:
+            t.append("NOT READY", style="bold red")
+        elif v.armed:
+            t.append("flying" if v.landed_state == 2 else "armed", style="default")
+        for reason in v.prearm_reasons[-2:]:
+            t.append(f"\n{reason}", style="yellow")
+        self.update(t)
+
+
+class AttitudePanel(Static):
+    """Attitude against setpoints (degrees), altitude, speeds and position."""
+
+    DEFAULT_CSS = "AttitudePanel { border: round $primary; padding: 0 1; }"
+
+    def __init__(self, **kw) -> None:
+        super().__init__(**kw)
+        self.border_title = "Attitude"
+
+    def show(self, v: VehicleView) -> None:
+        tab = Table.grid(padding=(0, 1))
+        tab.add_column(style="grey62")
+        tab.add_column(justify="right", style="bold")
+        tab.add_column(justify="right", style="magenta")
+        tab.add_column(justify="right", style="grey62")
+        tab.add_row("", "actual", "setpoint", "rate")
+        tab.add_row("roll", _num(v.roll_deg, "+.1f", "°"), _num(v.roll_sp_deg, "+.1f", "°"),
+                    _num(v.rollspeed_dps, "+.0f", "°/s"))  # fmt: skip
+        tab.add_row("pitch", _num(v.pitch_deg, "+.1f", "°"), _num(v.pitch_sp_deg, "+.1f", "°"),
+                    _num(v.pitchspeed_dps, "+.0f", "°/s"))  # fmt: skip
+        tab.add_row("yaw", _num(v.yaw_deg, "+.1f", "°"), _num(v.yaw_sp_deg, "+.1f", "°"),
+                    _num(v.yawspeed_dps, "+.0f", "°/s"))  # fmt: skip
+        tab.add_row("alt", _num(v.alt_m, ".2f", " m"), "vs", _num(v.climb_m_s, "+.2f", " m/s"))
+        pos = "—"
+        if v.north_m is not None and v.east_m is not None:
+            pos = f"N{v.north_m:+.1f} E{v.east_m:+.1f}"
+        tab.add_row("gs", _num(v.groundspeed_m_s, ".2f", " m/s"), "pos", pos)
+        if v.lat_deg is not None and v.lon_deg is not None:
+            tab.add_row(
+                "lat/lon", f"{v.lat_deg:.6f}", f"{v.lon_deg:.6f}", _num(v.heading_deg, ".0f", "°")
+            )
+        self.update(tab)
+
+
+class HorizonView(Widget):
+    """The artificial horizon for the last attitude (and the setpoint marker)."""
+
+    DEFAULT_CSS = "HorizonView { border: round $primary; }"
+
+    def __init__(self, **kw) -> None:
+        super().__init__(**kw)
+        self.border_title = "Horizon"
+        self._att: tuple[float | None, ...] = (None, None, None, None)
+
+    def show(self, v: VehicleView) -> None:
+        att = (v.roll_deg, v.pitch_deg, v.roll_sp_deg, v.pitch_sp_deg)
+        if att != self._att:
+            self._att = att
+            self.refresh()
+
+    def render(self) -> Text:
+        w, h = self.content_size.width, self.content_size.height
+        roll, pitch, rsp, psp = self._att
+        lines = render_horizon(roll, pitch, w, h, rsp, psp)
+        return Text("\n").join(lines)
+
+
+class PlotView(Widget):
+    """A scrolling plot of some store series over the last ``window_s`` seconds."""
+
+    DEFAULT_CSS = "PlotView { border: round $primary-darken-1; height: 1fr; width: 1fr; }"
+
+    def __init__(self, title: str, series: list[tuple[str, str]], unit: str = "",
+                 min_span: float = 1.0, window_s: float = 20.0, **kw) -> None:  # fmt: skip
+        super().__init__(**kw)
+        self.title = title
+        self.series = list(series)  # (store key, label)
+        self.unit = unit
+        self.min_span = min_span
+        self.window_s = window_s
+        self._data: dict = {}
+        self._now = 0.0
+        self.border_title = title
+
+    def feed(self, data: dict, now_s: float) -> None:
+        """Store windows for this plot's series (from TelemetryStore.window) at ``now_s``."""
+        self._data = data
+        self._now = now_s
+        legend = []
+        for i, (key, label) in enumerate(self.series):
+            d = data.get(key)
+            last = "—" if d is None or len(d[1]) == 0 else _legend_value(d[1][-1])
+            color = SERIES_COLORS[i % len(SERIES_COLORS)]
+            legend.append(f"[{color}]━ {label} {last}[/]")
+        self.border_subtitle = "  ".join(legend) + (
+            f"  [grey50]{self.unit}, {self.window_s:.0f} s[/]"
+        )
+        self.refresh()
+
+    def render(self) -> Text:
+        w, h = self.content_size.width, self.content_size.height
+        if h <= 0:
+            return Text("")
+        traces = []
+        for i, (key, label) in enumerate(self.series):
+            d = self._data.get(key)
+            if d is not None:
+                traces.append(Trace(d[0], d[1], SERIES_COLORS[i % len(SERIES_COLORS)], label))
+        if not traces:
+            return Text("no data yet", style="grey50")
+        t1 = self._now
+        lines = render_plot(traces, t1 - self.window_s, t1, w, h, self.min_span, self.unit)
+        return Text("\n").join(lines)
+
+
+def _legend_value(v: float) -> str:
+    """A short signed number: 3 significant digits, never scientific for small noise."""
+    a = abs(v)
+    if a >= 1000:
+        return f"{v:+.0f}"
+    if a >= 10:
+        return f"{v:+.1f}"
+    if a >= 0.01:
+        return f"{v:+.3f}"
+    return f"{v:+.1e}" if a >= 1e-6 else "+0"
+
+
+def format_log_line(line: LogLine, t_ref: float) -> Text:
+    """One messages-log line: time, severity tag and text coloured by severity."""
+    sev = max(0, min(7, line.severity))
+    t = Text(f"{line.t_s - t_ref:8.1f} ", style="grey50")
+    tag = {"vehicle": "", "ack": "ack ", "gcs": "gcs "}.get(line.source, "")
+    t.append(f"{SEVERITY_NAMES[sev]:<6} ", style=SEVERITY_STYLE[sev])
+    if tag:
+        t.append(tag, style="grey62")
+    t.append(line.text, style=SEVERITY_STYLE[sev])
+    return t
