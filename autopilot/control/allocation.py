@@ -14,7 +14,8 @@ F1, F2, F3c feasible (0 <= F <= F_max); otherwise both are scaled down together 
 kept) by the largest factor that fits. 2) The collective is clipped into the band that keeps
 those moments. 3) Yaw gets what is left: |F3s| is limited by the servo (|alpha| <= limit)
 and the rear rotor's headroom; if the headroom is what limits yaw, the collective is lowered
-within its band to free it (yaw before thrust). The result is never NaN: non-finite commands
+within its band to free it (yaw before thrust), but never below the point where rotor 3 sits at
+``F_max cos(alpha_max)`` (lower buys no yaw, the servo limit binds there). The result is never NaN: non-finite commands
 are refused with ValueError.
 """
 
@@ -161,7 +162,10 @@ def allocate_kernel(col, lat, lon, ped, g, out):  # pragma: no cover - compiled
         need = f3c * f3c + f3s * f3s
         if need > fmax * fmax:
             c_new = 3.0 * (math.sqrt(max(fmax * fmax - f3s * f3s, 0.0)) + lon / (1.5 * l))
-            c_new = max(lo, min(c, c_new))
+            # Below F3c = fmax cos(alpha_max) the servo limit binds and lowering the
+            # collective buys no more yaw, so never go under that.
+            c_floor = 3.0 * (fmax * math.cos(amax) + lon / (1.5 * l))
+            c_new = max(lo, min(c, max(c_new, c_floor)))
             if c_new < c:
                 c = c_new
                 sat = True

@@ -17,6 +17,10 @@ from autopilot.control.design import CHANNELS, ControlDesign
 from autopilot.control.fuzzy import FuzzySurface, load_surface
 
 DEG = 180.0 / math.pi
+RECENTRE = {"phi": math.inf, "theta": math.inf, "psi": math.pi, "h": 2.0}
+"""Yaw [rad] and height [m] run as deviations from an origin that is moved once the
+deviation exceeds this; roll and pitch are measured from level, which is their origin."""
+ORIGIN_AT_RESET = {"phi": False, "theta": False, "psi": True, "h": True}
 
 
 class Controller(Protocol):
@@ -72,6 +76,7 @@ class FHybridController:
             cp[c, K.FH_HI : K.FH_HI + 7] = th + width
             cp[c, K.FH_WRAP] = 1.0 if ch.name == "psi" else 0.0
             cp[c, K.FH_FSC] = 1.0 if ch.name == "h" else DEG
+            cp[c, K.FH_RECENTRE] = RECENTRE[ch.name]
         self._cp = cp
         self._x = np.zeros((n, K.FX_NX))
         self._u = np.zeros(n)
@@ -104,12 +109,14 @@ class FHybridController:
         ch = self.design.channels[c]
         row = self._x[c]
         row[:] = 0.0
+        org = y0 if ORIGIN_AT_RESET[ch.name] else 0.0
+        row[K.FX_ORG] = org
         row[K.FX_TH : K.FX_TH + 7] = ch.theta
-        row[K.FX_YH : K.FX_YH + 2] = y0
-        row[K.FX_CH : K.FX_CH + 2] = uc0
-        row[K.FX_YMH : K.FX_YMH + 3] = y0
-        row[K.FX_ZY : K.FX_ZY + 5] = y0 / float(np.sum(ch.Ac))
-        row[K.FX_ZC : K.FX_ZC + 4] = uc0 / float(np.sum(ch.Am))
+        row[K.FX_YH : K.FX_YH + 2] = y0 - org
+        row[K.FX_CH : K.FX_CH + 2] = uc0 - org
+        row[K.FX_YMH : K.FX_YMH + 3] = y0 - org
+        row[K.FX_ZY : K.FX_ZY + 5] = (y0 - org) / float(np.sum(ch.Ac))
+        row[K.FX_ZC : K.FX_ZC + 4] = (uc0 - org) / float(np.sum(ch.Am))
         row[K.FX_EPREV] = (uc0 - y0) * self._cp[c, K.FH_FSC]
         row[K.FX_YPREV] = y0
         row[K.FX_YM] = y0
@@ -171,6 +178,7 @@ class ARSTController:
             cp[c, K.AR_A0] = ch.A0[1]
             cp[c, K.AR_AFIX : K.AR_AFIX + 3] = ch.A[1:]
             cp[c, K.AR_WRAP] = 1.0 if ch.name == "psi" else 0.0
+            cp[c, K.AR_RECENTRE] = RECENTRE[ch.name]
         self._cp = cp
         self._x = np.zeros((n, K.AX_NX))
         self._u = np.zeros(n)
@@ -204,8 +212,10 @@ class ARSTController:
             p0[i, i] = self.design.rls_p0
         row[K.AX_P : K.AX_P + 36] = p0.ravel()
         row[K.AX_RS : K.AX_RS + 7] = ch.theta
-        row[K.AX_YH : K.AX_YH + 3] = y0
-        row[K.AX_CH : K.AX_CH + 2] = uc0
+        org = y0 if ORIGIN_AT_RESET[ch.name] else 0.0
+        row[K.AX_ORG] = org
+        row[K.AX_YH : K.AX_YH + 3] = y0 - org
+        row[K.AX_CH : K.AX_CH + 2] = uc0 - org
         row[K.AX_YPREV] = y0
 
     def step(self, y, uc) -> np.ndarray:

@@ -20,6 +20,8 @@ import json
 import os
 import sys
 import tempfile
+import warnings
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -143,7 +145,10 @@ def compute_direct(e_deg: np.ndarray | float, de_deg_s: np.ndarray | float) -> n
     # skfuzzy's array path wants at least 1-D inputs.
     sim.input["e"] = np.atleast_1d(e_arr.ravel()).copy()
     sim.input["de"] = np.atleast_1d(d_arr.ravel()).copy()
-    sim.compute()
+    with warnings.catch_warnings():
+        # skfuzzy 0.5.0 passes a third positional argument to np.maximum (deprecated in numpy 2)
+        warnings.simplefilter("ignore", DeprecationWarning)
+        sim.compute()
     out = np.stack([np.asarray(sim.output[k], dtype=float).ravel() for k in "RST"], axis=-1)
     return out.reshape(*shape, 3)
 
@@ -268,7 +273,7 @@ def _load(path: Path, key: str, grid: tuple[int, int]) -> FuzzySurface | None:
             stored_key = str(z["key"])
             gains = np.array(z["gains"], dtype=float)
             axes = np.array(z["axes"], dtype=float)
-    except (OSError, KeyError, ValueError, EOFError):
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):
         return None
     if stored_key != key or gains.shape != (3, *grid) or axes.shape != (4,):
         return None

@@ -30,7 +30,8 @@ FH_LO = 23  # projection box, lower
 FH_HI = 30  # projection box, upper
 FH_WRAP = 37  # 1.0: angle channel that wraps at +-pi (yaw)
 FH_FSC = 38  # fuzzy input scale: deg per rad (angles) or 1 per m (altitude)
-FH_NCP = 39
+FH_RECENTRE = 39  # move the channel origin once |y - origin| exceeds this (inf = never)
+FH_NCP = 40
 
 # ---- F-Hybrid state (per channel row) ----
 FX_TH = 0  # (r0 r1 s0 s1 s2 t0 t1) in use
@@ -50,7 +51,8 @@ FX_E = 45  # last MIT error y - ym
 FX_YM = 46  # last reference-model output
 FX_REJ = 47  # number of updates refused by the stability projection
 FX_U = 48  # last control output
-FX_NX = 49
+FX_ORG = 49  # channel origin: y, uc enter the loop as deviations from it (yaw, altitude)
+FX_NX = 50
 
 G_NOMINAL = (2.0 / 3.0, 0.5, 0.5)
 """Supervisor output at e = de = 0 (interpretation A): the rates are scaled by G/G_NOMINAL."""
@@ -59,6 +61,28 @@ G_NOMINAL = (2.0 / 3.0, 0.5, 0.5)
 @numba.njit(cache=True, inline="always")
 def _wrap_pi(a):  # pragma: no cover - compiled
     return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@numba.njit(cache=True)
+def _fh_shift(cp, x, c, delta):  # pragma: no cover - compiled
+    """Move channel c's origin by ``delta``: every level state drops by delta (filters by
+    delta times their DC gain), so the loop's future is exactly as before."""
+    x[c, FX_ORG] += delta
+    for i in range(2):
+        x[c, FX_YH + i] -= delta
+        x[c, FX_CH + i] -= delta
+    for i in range(3):
+        x[c, FX_YMH + i] -= delta
+    d1 = 1.0
+    for i in range(5):
+        d1 += cp[c, FH_D + i]
+    m1 = 1.0
+    for i in range(4):
+        m1 += cp[c, FH_M + i]
+    for i in range(5):
+        x[c, FX_ZY + i] -= delta / d1
+    for i in range(4):
+        x[c, FX_ZC + i] -= delta / m1
 
 
 @numba.njit(cache=True)
@@ -87,11 +111,18 @@ def fhybrid_step(
         a0c = cp[c, FH_A0]
         # Yaw: keep y continuous across +-pi and put the reference the short way round.
         if cp[c, FH_WRAP] > 0.5:
-            yv = x[c, FX_YPREV] + _wrap_pi(y[c] - x[c, FX_YPREV])
-            ucv = yv + _wrap_pi(uc[c] - yv)
+            ya = x[c, FX_YPREV] + _wrap_pi(y[c] - x[c, FX_YPREV])
+            uca = ya + _wrap_pi(uc[c] - ya)
         else:
-            yv = y[c]
-            ucv = uc[c]
+            ya = y[c]
+            uca = uc[c]
+        # Work in deviations from the channel origin so that adaptation does not depend on
+        # the absolute heading or height; move the origin (and every level-carrying state
+        # with it, which leaves the loop unchanged) when the deviation grows large.
+        if abs(ya - x[c, FX_ORG]) > cp[c, FH_RECENTRE]:
+            _fh_shift(cp, x, c, ya - x[c, FX_ORG])
+        yv = ya - x[c, FX_ORG]
+        ucv = uca - x[c, FX_ORG]
 
         # Reference model: design plant under the nominal RST, same initial condition.
         ym = (
@@ -235,9 +266,9 @@ def fhybrid_step(
         x[c, FX_YH] = yv
         x[c, FX_CH + 1] = x[c, FX_CH]
         x[c, FX_CH] = ucv
-        x[c, FX_YPREV] = yv
+        x[c, FX_YPREV] = ya
         x[c, FX_E] = e
-        x[c, FX_YM] = ym
+        x[c, FX_YM] = ym + x[c, FX_ORG]
         x[c, FX_U] = u
         u_out[c] = u
     return True
@@ -249,7 +280,8 @@ AR_AM1 = 5  # Am(1)
 AR_A0 = 6  # a0c, A0 = q + a0c
 AR_AFIX = 7  # design a1 a2 a3 (used when structured)
 AR_WRAP = 10
-AR_NCP = 11
+AR_RECENTRE = 11
+AR_NCP = 12
 
 # ---- adaptive RST baseline: state ----
 AX_TH = 0  # estimates a1 a2 a3 b0 b1 b2
@@ -263,7 +295,8 @@ AX_EPS = 58  # last prediction error
 AX_COND = 59  # last Sylvester condition number (1-norm)
 AX_KEPT = 60  # re-solves refused (ill-conditioned or no DC gain)
 AX_U = 61
-AX_NX = 62
+AX_ORG = 62
+AX_NX = 63
 
 
 @numba.njit(cache=True)
@@ -343,11 +376,20 @@ def arst_step(cp, x, y, uc, lam, dead_zone, trace_max, structured, u_out):  # pr
     rs = np.empty(7)
     for c in range(n):
         if cp[c, AR_WRAP] > 0.5:
-            yv = x[c, AX_YPREV] + _wrap_pi(y[c] - x[c, AX_YPREV])
-            ucv = yv + _wrap_pi(uc[c] - yv)
+            ya = x[c, AX_YPREV] + _wrap_pi(y[c] - x[c, AX_YPREV])
+            uca = ya + _wrap_pi(uc[c] - ya)
         else:
-            yv = y[c]
-            ucv = uc[c]
+            ya = y[c]
+            uca = uc[c]
+        if abs(ya - x[c, AX_ORG]) > cp[c, AR_RECENTRE]:
+            delta = ya - x[c, AX_ORG]
+            x[c, AX_ORG] += delta
+            for i in range(3):
+                x[c, AX_YH + i] -= delta
+            for i in range(2):
+                x[c, AX_CH + i] -= delta
+        yv = ya - x[c, AX_ORG]
+        ucv = uca - x[c, AX_ORG]
         phi[0] = -x[c, AX_YH]
         phi[1] = -x[c, AX_YH + 1]
         phi[2] = -x[c, AX_YH + 2]
@@ -432,7 +474,7 @@ def arst_step(cp, x, y, uc, lam, dead_zone, trace_max, structured, u_out):  # pr
         x[c, AX_YH] = yv
         x[c, AX_CH + 1] = x[c, AX_CH]
         x[c, AX_CH] = ucv
-        x[c, AX_YPREV] = yv
+        x[c, AX_YPREV] = ya
         x[c, AX_U] = u
         u_out[c] = u
     return True

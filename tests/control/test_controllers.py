@@ -1,0 +1,239 @@
+"""F-Hybrid (RST + MIT + fuzzy) and the adaptive-RST baseline on linear plants."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from autopilot.control import ControlDesign, make_controller
+from autopilot.control.polynomials import schur_stable, zoh_axis_model
+
+from .plants import LinearPlant, rst_closed_loop
+
+PAPER_I = (0.3105, 0.2112, 0.2215)
+
+
+def design(ts=0.01, **kw):
+    return ControlDesign.from_vehicle(0.785, PAPER_I, 0.03, ts_s=ts, **kw)
+
+
+def run(ctrl, plant, uc_of_k, n):
+    ys, us = np.empty((n, 4)), np.empty((n, 4))
+    for k in range(n):
+        y = plant.output()
+        u = ctrl.step(y, uc_of_k(k)).copy()
+        plant.push(y, u)
+        ys[k], us[k] = y, u
+    return ys, us
+
+
+def nominal_plant(d, y0):
+    return LinearPlant([c.A for c in d.channels], [c.B for c in d.channels], y0)
+
+
+@pytest.mark.parametrize("name", ["fhybrid", "arst"])
+@pytest.mark.parametrize("ts", [0.2, 0.01])
+def test_perfect_model_gives_the_designed_response(name, ts):
+    d = design(ts)
+    y0 = np.radians([2.5, -2.0, 4.7, 0.0])
+    y0[3] = 0.3
+    ctrl = make_controller(name, d)
+    ctrl.reset(y0)
+    n = int(5 / ts)
+    ys, _ = run(ctrl, nominal_plant(d, y0), lambda k: np.zeros(4), n)
+    for c, ch in enumerate(d.channels):
+        ref = rst_closed_loop(ch.A, ch.B, ch.theta, ch.A0[1], y0[c], np.zeros(n), n)
+        np.testing.assert_allclose(ys[:, c], ref, atol=1e-9 * abs(y0[c]))
+    if name == "fhybrid":
+        # e = y - ym = 0 throughout, so the parameters never move
+        np.testing.assert_allclose(
+            ctrl.parameters(), [c.theta for c in d.channels], rtol=1e-9, atol=1e-10
+        )
+        assert max(abs(v) for k, v in ctrl.internals().items() if k.endswith("e_mit")) < 1e-12
+
+
+def test_mit_sensitivities_match_finite_differences():
+    d = design(0.01)
+    ch = d.channels[0]
+    n = 150
+    uc = np.where(np.arange(n) >= 5, 0.05, 0.0)  # a reference step excites r, s and t
+    ctrl = make_controller("fhybrid", d)
+    ctrl.reset(np.zeros(4))
+    plant = nominal_plant(d, np.zeros(4))
+    phis = np.empty((n, 7))
+    for k in range(n):
+        y = plant.output()
+        ucv = np.array([uc[k], 0, 0, 0])
+        u = ctrl.step(y, ucv).copy()
+        phis[k] = ctrl.sensitivities()[0]
+        plant.push(y, u)
+    base = ch.theta
+    for i in range(7):
+        h = 1e-6 * max(abs(base[i]), 1.0)
+        tp, tm = base.copy(), base.copy()
+        tp[i] += h
+        tm[i] -= h
+        yp = rst_closed_loop(ch.A, ch.B, tp, ch.A0[1], 0.0, uc, n)
+        ym = rst_closed_loop(ch.A, ch.B, tm, ch.A0[1], 0.0, uc, n)
+        fd = (yp - ym) / (2 * h)
+        scale = np.abs(fd).max()
+        assert scale > 0
+        np.testing.assert_allclose(phis[:, i], fd, atol=1e-5 * scale)
+
+
+def mismatched_plant(d, factor, tau, y0):
+    A, B = [], []
+    for c, ch in enumerate(d.channels):
+        a, b = zoh_axis_model(ch.gain_k * factor[c], tau, d.ts_s)
+        A.append(a)
+        B.append(b)
+    return LinearPlant(A, B, y0)
+
+
+def test_mit_adaptation_reduces_model_following_error():
+    """Plant gain 40 % low: adapting (g0 = 1) beats the frozen nominal RST on sum (y - ym)^2.
+
+    Measured: about 8x less at g0 = 0.5-2; at g0 >= 5 the projection starts refusing steps and
+    the error grows, as the paper's Remark 6 says of gains above its range."""
+    n = 600
+    uc = lambda k: np.array([0.05 if (k // 150) % 2 else -0.05, 0, 0, 0])  # noqa: E731
+    errs = {}
+    for gain in (1e-9, 1.0):
+        d = design(0.01, adapt_gain=gain)
+        ctrl = make_controller("fhybrid", d)
+        ctrl.reset(np.zeros(4))
+        plant = mismatched_plant(d, (0.6, 1, 1, 1), 0.03, np.zeros(4))
+        e2 = 0.0
+        for k in range(n):
+            y = plant.output()
+            u = ctrl.step(y, uc(k)).copy()
+            plant.push(y, u)
+            e2 += ctrl.internals()["phi.e_mit"] ** 2
+        errs[gain] = e2
+    assert errs[1.0] < 0.3 * errs[1e-9]
+
+
+def test_projection_keeps_parameters_in_band_and_loop_stable():
+    d = design(0.01, adapt_gain=50.0)
+    ctrl = make_controller("fhybrid", d)
+    ctrl.reset(np.zeros(4))
+    plant = mismatched_plant(d, (0.3, 2.5, 0.5, 1.8), 0.06, np.zeros(4))
+    nominal = np.array([c.theta for c in d.channels])
+    for k in range(800):
+        y = plant.output()
+        uc = np.full(4, 0.05 if (k // 100) % 2 else -0.05)
+        u = ctrl.step(y, uc).copy()
+        plant.push(y, u)
+        th = ctrl.parameters()
+        width = d.adapt_band * np.abs(nominal)
+        width[:, 6] = d.adapt_band * np.abs(nominal[:, 5])
+        assert np.all(np.abs(th - nominal) <= width * (1 + 1e-12))
+        for c, ch in enumerate(d.channels):
+            R = np.r_[1.0, th[c, :2]]
+            S = th[c, 2:5]
+            poly = np.polyadd(np.polymul(ch.A, R), np.polymul(ch.B, S))
+            assert np.max(np.abs(np.roots(poly))) < d.radius
+            assert schur_stable(poly, d.radius)
+    assert np.all(np.isfinite(plant.output()))
+
+
+def test_fuzzy_gains_follow_the_error():
+    d = design(0.01)
+    ctrl = make_controller("fhybrid", d)
+    ctrl.reset(np.radians([0.0, 8.0, 0.0, 0.0]))
+    g = ctrl.internals()
+    assert g["phi.G_R"] == pytest.approx(0.667, abs=1e-3)
+    assert g["phi.G_S"] == pytest.approx(0.5, abs=1e-3)
+    # theta error uc - y = -8 deg: mostly BN, where Table 2 row BN at de = ZR is MP
+    assert g["theta.G_R"] != pytest.approx(g["phi.G_R"], abs=1e-3) or g["theta.G_T"] != 0.5
+
+
+def test_yaw_error_goes_the_short_way_round():
+    d = design(0.01)
+    for name in ("fhybrid", "arst"):
+        ctrl = make_controller(name, d)
+        y0 = np.array([0, 0, math.radians(179.0), 0])
+        ctrl.reset(y0, uc0=y0)
+        u = ctrl.step(y0, np.array([0, 0, math.radians(-179.0), 0]))
+        # +2 deg the short way: positive yaw torque, same as a +2 deg step from zero
+        ref = make_controller(name, d)
+        ref.reset(np.zeros(4))
+        u_ref = ref.step(np.zeros(4), np.array([0, 0, math.radians(2.0), 0]))
+        assert u[2] == pytest.approx(u_ref[2], rel=1e-6)
+        assert u[2] > 0
+
+
+@pytest.mark.parametrize("name", ["fhybrid", "arst"])
+def test_yaw_measurement_wrap_is_continuous(name):
+    """Drifting through +-180 deg gives the same torques as the same motion far from it."""
+    d = design(0.01)
+    seq = np.radians([179.5, 179.8, 180.4, 181.0, 180.2, 179.6])
+    outs = []
+    for offset in (0.0, -math.pi):
+        ctrl = make_controller(name, d)
+        y0 = np.array([0, 0, seq[0] + offset, 0])
+        ctrl.reset(y0, uc0=y0)
+        us = []
+        for psi in seq:
+            meas = math.remainder(psi + offset, 2 * math.pi)  # what a sensor reports
+            sp = math.remainder(seq[0] + offset, 2 * math.pi)
+            us.append(ctrl.step(np.array([0, 0, meas, 0]), np.array([0, 0, sp, 0]))[2])
+        outs.append(us)
+    np.testing.assert_allclose(outs[0], outs[1], rtol=1e-6, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["fhybrid", "arst"])
+def test_non_finite_input_refused_and_state_kept(name):
+    d = design(0.01)
+    ctrl = make_controller(name, d)
+    ctrl.reset(np.zeros(4))
+    before = ctrl.internals()
+    with pytest.raises(ValueError, match="not finite"):
+        ctrl.step(np.array([np.nan, 0, 0, 0]), np.zeros(4))
+    with pytest.raises(ValueError, match="not finite"):
+        ctrl.step(np.zeros(4), np.array([0, np.inf, 0, 0]))
+    assert ctrl.internals() == before
+    with pytest.raises(ValueError):
+        ctrl.reset(np.zeros(3))
+    with pytest.raises(ValueError):
+        ctrl.reset(np.array([0, 0, np.nan, 0]))
+
+
+def test_unknown_controller_name():
+    with pytest.raises(ValueError, match="unknown controller"):
+        make_controller("pid", design())
+
+
+@pytest.mark.parametrize("structured", [False, True])
+def test_rls_converges_on_known_plant(structured):
+    # dead zone off: with it the estimates stop once the prediction error is < 1e-7
+    d = design(0.2, rls_structured=structured, rls_dead_zone=0.0)
+    true_gain = (0.7, 1.3, 0.8, 1.2)
+    tau = 0.03
+    plant = mismatched_plant(d, true_gain, tau, np.zeros(4))
+    ctrl = make_controller("arst", d)
+    ctrl.reset(np.zeros(4))
+    rng = np.random.default_rng(7)
+    levels = rng.uniform(-0.1, 0.1, (40, 4))
+    for k in range(400):
+        y = plant.output()
+        u = ctrl.step(y, levels[k // 10]).copy()
+        plant.push(y, u)
+    est = ctrl.estimates()
+    for c in range(4):
+        # the design model started 20-30 % off in B
+        first = d.channels[c].B
+        assert np.abs(first - plant.B[c]).max() > 0.15 * np.abs(plant.B[c]).max()
+        # the motor pole exp(-Ts/tau) = 0.0013 decays within one sample and barely shows in
+        # the data (the slowest direction for RLS), hence the absolute bound on A
+        np.testing.assert_allclose(est[c, :3], plant.A[c][1:], atol=2e-3)
+        np.testing.assert_allclose(est[c, 3:], plant.B[c], atol=1e-3 * plant.B[c].max())
+    # and the controller re-solved for the true plant: closed loop poles at the design
+    ch = d.channels[0]
+    it = ctrl.internals()
+    R = [1.0, it["phi.r0"], it["phi.r1"]]
+    S = [it["phi.s0"], it["phi.s1"], it["phi.s2"]]
+    poly = np.polyadd(np.polymul(plant.A[0], R), np.polymul(plant.B[0], S))
+    np.testing.assert_allclose(poly, ch.Ac, atol=1e-3)
