@@ -15,8 +15,8 @@ kept) by the largest factor that fits. 2) The collective is clipped into the ban
 those moments. 3) Yaw gets what is left: |F3s| is limited by the servo (|alpha| <= limit)
 and the rear rotor's headroom; if the headroom is what limits yaw, the collective is lowered
 within its band to free it (yaw before thrust), but never below the point where rotor 3 sits at
-``F_max cos(alpha_max)`` (lower buys no yaw, the servo limit binds there). The result is never NaN: non-finite commands
-are refused with ValueError.
+``F_max cos(alpha_max)`` (lower buys no yaw, the servo limit binds there). The result is never
+NaN: non-finite commands are refused with ValueError.
 """
 
 from __future__ import annotations
