@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 
-from gcs_tui import connection as _connection  # noqa: F401  (selects MAVLink 2 first)
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 PX4_POSCTL = 3 << 16
@@ -25,7 +24,9 @@ class Radio:
         self.rx.robust_parsing = True
 
     def wire(self, msg) -> bytes:
-        return msg.pack(self.tx)
+        buf = msg.pack(self.tx)
+        self.tx.seq = (self.tx.seq + 1) % 256  # as MAVLink.send does after packing
+        return buf
 
     def roundtrip(self, msg) -> list:
         return self.rx.parse_buffer(self.wire(msg)) or []
@@ -40,8 +41,12 @@ def quat(roll: float, pitch: float, yaw: float) -> list[float]:
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
     cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
     cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return [cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy]  # fmt: skip
+    return [
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    ]
 
 
 def flight(duration_s: float = 20.0, att_hz: float = 50.0) -> list[tuple[float, object]]:
@@ -60,31 +65,76 @@ def flight(duration_s: float = 20.0, att_hz: float = 50.0) -> list[tuple[float, 
         pitch = math.radians(1.0) * math.sin(0.5 * t)
         yaw = math.radians(30.0)
         out.append((t, mavlink2.MAVLink_attitude_message(ms(t), roll, pitch, yaw, 0.0, 0.0, 0.0)))
-        out.append((t, mavlink2.MAVLink_attitude_target_message(
-            ms(t), 0x07, quat(sp, 0.0, yaw), 0.0, 0.0, 0.0, 0.52)))  # fmt: skip
+        out.append(
+            (
+                t,
+                mavlink2.MAVLink_attitude_target_message(
+                    ms(t), 0x07, quat(sp, 0.0, yaw), 0.0, 0.0, 0.0, 0.52
+                ),
+            )
+        )
         if k % 5 == 0:
             alt = 10.0 + 0.2 * math.sin(0.3 * t)
-            out.append((t, mavlink2.MAVLink_global_position_int_message(
-                ms(t), 473977420, 85455940, int((488.0 + alt) * 1000), int(alt * 1000),
-                10, -5, int(-6.0 * math.cos(0.3 * t)), 3000)))  # fmt: skip
+            out.append(
+                (
+                    t,
+                    mavlink2.MAVLink_global_position_int_message(
+                        ms(t),
+                        473977420,
+                        85455940,
+                        int((488.0 + alt) * 1000),
+                        int(alt * 1000),
+                        10,
+                        -5,
+                        int(-6.0 * math.cos(0.3 * t)),
+                        3000,
+                    ),
+                )
+            )
             out.append((t, mavlink2.MAVLink_vfr_hud_message(0.0, 0.11, 30, 52, 488 + alt, 0.06)))
             e = math.degrees(sp - roll)
-            out.append((t, mavlink2.MAVLink_named_value_float_message(ms(t), b"GR_roll", 0.667 - 0.03 * e)))
-            out.append((t, mavlink2.MAVLink_named_value_float_message(ms(t), b"GS_roll", 0.5 + 0.04 * e)))
-            out.append((t, mavlink2.MAVLink_named_value_float_message(ms(t), b"GT_roll", 0.5 + 0.02 * e)))
-            out.append((t, mavlink2.MAVLink_debug_vect_message(b"th_r", ms(t) * 1000, 0.21 + 0.01 * e,
-                                                                -0.05, 0.0)))  # fmt: skip
+            out.append(
+                (t, mavlink2.MAVLink_named_value_float_message(ms(t), b"GR_roll", 0.667 - 0.03 * e))
+            )
+            out.append(
+                (t, mavlink2.MAVLink_named_value_float_message(ms(t), b"GS_roll", 0.5 + 0.04 * e))
+            )
+            out.append(
+                (t, mavlink2.MAVLink_named_value_float_message(ms(t), b"GT_roll", 0.5 + 0.02 * e))
+            )
+            out.append(
+                (
+                    t,
+                    mavlink2.MAVLink_debug_vect_message(
+                        b"th_r", ms(t) * 1000, 0.21 + 0.01 * e, -0.05, 0.0
+                    ),
+                )
+            )
         if k % int(att_hz) == 0:
             out.append((t, heartbeat()))
-            out.append((t, mavlink2.MAVLink_sys_status_message(
-                0x10000000, 0x10000000, 0x10000000, 310, 11870, 820, 87, 0, 0, 0, 0, 0, 0)))  # fmt: skip
-            out.append((t, mavlink2.MAVLink_gps_raw_int_message(
-                ms(t) * 1000, 3, 473977420, 85455940, 498000, 80, 120, 11, 3000, 12)))  # fmt: skip
+            out.append(
+                (
+                    t,
+                    mavlink2.MAVLink_sys_status_message(
+                        0x10000000, 0x10000000, 0x10000000, 310, 11870, 820, 87, 0, 0, 0, 0, 0, 0
+                    ),
+                )
+            )
+            out.append(
+                (
+                    t,
+                    mavlink2.MAVLink_gps_raw_int_message(
+                        ms(t) * 1000, 3, 473977420, 85455940, 498000, 80, 120, 11, 3000, 12
+                    ),
+                )
+            )
             out.append((t, mavlink2.MAVLink_extended_sys_state_message(0, 2)))
     out.append((1.0, mavlink2.MAVLink_statustext_message(6, b"Takeoff to 10.0 m")))
     out.append((5.0, mavlink2.MAVLink_statustext_message(5, b"Offboard: roll step 5 deg")))
     out.append((7.0, mavlink2.MAVLink_statustext_message(4, b"Battery below 90 %")))
-    out.append((9.0, mavlink2.MAVLink_statustext_message(3, b"F-Hybrid: adaptation clipped at 50 %")))
+    out.append(
+        (9.0, mavlink2.MAVLink_statustext_message(3, b"F-Hybrid: adaptation clipped at 50 %"))
+    )
     out.append((12.0, mavlink2.MAVLink_command_ack_message(176, 0)))
     out.sort(key=lambda p: p[0])
     return out
