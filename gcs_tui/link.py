@@ -176,6 +176,7 @@ class MavClient:
         if msg.get_srcComponent() != 1 or msg.type == MAV_TYPE_GCS:
             return
         self._streams_requested = True
+        self._send_heartbeat()  # udpin: the first moment we know where the vehicle is
         if msg.autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA:
             # ArduPilot streams nothing to a new GCS until asked (SRx_ parameters).
             self.send("request_data_stream_send", msg.get_srcSystem(), 1, 0, 10, 1)

@@ -1,0 +1,146 @@
+"""The MAVLink client against a scripted vehicle over real UDP sockets."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import pytest
+
+from gcs_tui.connection import parse_connection
+from gcs_tui.link import MavClient, NoVehicleError, TransactionError, euler_deg_to_quaternion
+from gcs_tui.missions import load_mission_file
+from gcs_tui.store import TelemetryStore, quaternion_to_euler_deg
+from tests.gcs_tui.conftest import free_port
+from tests.gcs_tui.fake_vehicle import FakeVehicle
+
+DATA = Path(__file__).parent / "data"
+
+
+def wait_for(pred, timeout_s: float = 5.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(0.01)
+    return pred()
+
+
+@pytest.fixture
+def pair():
+    port = free_port()
+    store = TelemetryStore(link_timeout_s=0.6)
+    client = MavClient(parse_connection(f"udpin:127.0.0.1:{port}"), store)
+    client.start()
+    with FakeVehicle(port) as vehicle:
+        assert wait_for(lambda: store.view(time.monotonic()).connected)
+        yield client, vehicle
+    client.close()
+
+
+def test_arm_is_acknowledged_and_the_gcs_heartbeats(pair):
+    client, vehicle = pair
+    client.arm()
+    assert vehicle.armed
+    cmd = vehicle.of_type("COMMAND_LONG")[-1]
+    assert (cmd.command, cmd.param1, cmd.target_system, cmd.target_component) == (400, 1.0, 1, 1)
+    hb = vehicle.of_type("HEARTBEAT")
+    assert hb and hb[0].type == 6 and hb[0].get_srcSystem() == 255
+
+
+def test_a_lost_ack_is_retried_with_confirmation_counted_up(pair):
+    client, vehicle = pair
+    vehicle.drop_acks = 1
+    assert client.command_long(400, (1.0,), timeout_s=0.2) == 0
+    sent = [m for m in vehicle.of_type("COMMAND_LONG") if m.command == 400]
+    assert [m.confirmation for m in sent] == [0, 1]
+
+
+def test_refusals_and_silence_become_clear_errors(pair):
+    client, vehicle = pair
+    vehicle.ack_result = 2
+    with pytest.raises(TransactionError, match="ARM/DISARM refused: DENIED"):
+        client.arm()
+    vehicle.drop_acks = 10
+    with pytest.raises(TransactionError, match="no COMMAND_ACK after 3 tries"):
+        client.command_long(400, (1.0,), timeout_s=0.05)
+
+
+def test_mode_change_sends_px4_main_and_sub_mode(pair):
+    client, vehicle = pair
+    client.set_mode("AUTO.LOITER")
+    m = vehicle.of_type("COMMAND_LONG")[-1]
+    assert (m.command, m.param1, m.param2, m.param3) == (176, 1.0, 4.0, 3.0)
+
+
+def test_takeoff_sends_amsl_altitude_from_home(pair):
+    client, vehicle = pair
+    assert wait_for(lambda: client.store.view(time.monotonic()).home_alt_m is not None)
+    client.takeoff(5.0)
+    m = vehicle.of_type("COMMAND_LONG")[-1]
+    assert m.command == 22 and m.param7 == pytest.approx(493.0)
+    with pytest.raises(TransactionError, match=r"0\.5-500 m"):
+        client.takeoff(math.nan)
+
+
+def test_parameter_set_shows_the_echo_and_detects_refusal(pair):
+    client, _ = pair
+    assert client.fetch_params(timeout_s=3.0) == 3
+    ok = client.set_param("MPC_THR_HOVER", 0.42)
+    assert ok.accepted and ok.echoed == pytest.approx(0.42)
+    refused = client.set_param("MPC_THR_HOVER", 0.95)
+    assert not refused.accepted and refused.echoed == pytest.approx(0.42)
+    assert client.store.param("MPC_THR_HOVER").value == pytest.approx(0.42)
+
+
+def test_mission_upload_download_and_clear(pair):
+    client, vehicle = pair
+    items = load_mission_file(DATA / "square.plan")
+    client.upload_mission(items)
+    assert [m.command for m in vehicle.mission] == [22, 16, 16, 20]
+    assert vehicle.mission[1].x == 473978320 and vehicle.mission[0].current == 1
+    back = client.download_mission()
+    assert [(i.command, i.x, i.y, i.z) for i in back] == [(i.command, i.x, i.y, i.z) for i in items]
+    client.clear_mission()
+    assert vehicle.mission == [] and client.download_mission() == []
+    with pytest.raises(TransactionError, match="empty"):
+        client.upload_mission([])
+
+
+def test_offboard_stream_carries_the_attitude_and_stops_when_the_link_drops(pair):
+    client, vehicle = pair
+    client.offboard.set_target(5.0, -2.0, 90.0, 0.6)
+    client.offboard.start()
+    assert wait_for(lambda: len(vehicle.of_type("SET_ATTITUDE_TARGET")) >= 3)
+    m = vehicle.of_type("SET_ATTITUDE_TARGET")[-1]
+    assert m.type_mask == 0x07 and m.thrust == pytest.approx(0.6)
+    assert quaternion_to_euler_deg(*m.q) == pytest.approx((5.0, -2.0, 90.0), abs=1e-4)
+    vehicle.heartbeats = False
+    assert wait_for(lambda: not client.offboard.running, timeout_s=3.0)
+    assert "link lost" in client.offboard.stop_reason
+    n = len(vehicle.of_type("SET_ATTITUDE_TARGET"))
+    time.sleep(0.2)
+    assert len(vehicle.of_type("SET_ATTITUDE_TARGET")) == n  # nothing more after the stop
+    with pytest.raises(NoVehicleError):
+        client.arm()
+
+
+def test_offboard_targets_are_checked():
+    store = TelemetryStore()
+    client = MavClient(parse_connection(f"udpin:127.0.0.1:{free_port()}"), store)
+    try:
+        with pytest.raises(ValueError, match="finite"):
+            client.offboard.set_target(math.nan, 0, 0, 0.5)
+        with pytest.raises(ValueError, match="45"):
+            client.offboard.set_target(60, 0, 0, 0.5)
+        with pytest.raises(NoVehicleError, match="no vehicle heartbeat"):
+            client.offboard.start()
+    finally:
+        client.close()
+
+
+def test_quaternion_helper_matches_the_decoder():
+    q = euler_deg_to_quaternion(10.0, 20.0, -30.0)
+    assert sum(c * c for c in q) == pytest.approx(1.0)
+    assert quaternion_to_euler_deg(*q) == pytest.approx((10.0, 20.0, -30.0))
