@@ -217,7 +217,7 @@ class TelemetryStore:
         self._chunks: dict[int, list[str]] = {}
         self._last_hb_s: float | None = None
         self._packets = 0
-        self._rate_marks: deque[tuple[float, int]] = deque()
+        self._rx_times: deque[float] = deque()  # receive times of the last ~2 s
         self._seq: dict[tuple[int, int], int] = {}
         self._lost = 0
         self._bad = 0
@@ -235,6 +235,9 @@ class TelemetryStore:
                 self._bad += 1
                 return
             self._packets += 1
+            self._rx_times.append(now_s)
+            while self._rx_times and self._rx_times[0] < now_s - 2.0:
+                self._rx_times.popleft()
             self._count_loss(msg)
             sysid = msg.get_srcSystem()
             v = self._view
@@ -387,15 +390,14 @@ class TelemetryStore:
             )
 
     def _rate(self, now_s: float) -> float:
-        marks = self._rate_marks
-        if not marks or now_s - marks[-1][0] >= 0.1:
-            marks.append((now_s, self._packets))
-        while len(marks) > 2 and now_s - marks[0][0] > 2.0:
-            marks.popleft()
-        t0, n0 = marks[0]
-        if now_s - t0 < 0.5:
-            return 0.0 if len(marks) < 2 else (self._packets - n0) / max(now_s - t0, 1e-3)
-        return (self._packets - n0) / (now_s - t0)
+        """Messages per second received in the last second before ``now_s``."""
+        n = 0
+        for t in reversed(self._rx_times):
+            if t <= now_s - 1.0:
+                break
+            if t <= now_s:
+                n += 1
+        return float(n)
 
     def window(self, names: list[str], t0_s: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Plot samples since ``t0_s`` for each known series name (vehicle or internals)."""

@@ -28,6 +28,7 @@ class FakeVehicle:
         self.drop_acks = 0
         self.heartbeats = True
         self.armed = False
+        self.landed_state = 1  # EXTENDED_SYS_STATE: on ground
         self.mission: list = []
         self.received: list = []
         self._stop = threading.Event()
@@ -57,6 +58,7 @@ class FakeVehicle:
                 next_hb = now + 0.2
                 base = 1 | (128 if self.armed else 0)
                 self.mav.heartbeat_send(15, 12, base, 3 << 16, 4)
+                self.mav.extended_sys_state_send(0, self.landed_state)
                 self.mav.home_position_send(
                     473977420, 85455940, 488000, 0, 0, 0, [1, 0, 0, 0], 0, 0, 0
                 )

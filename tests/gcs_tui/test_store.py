@@ -68,9 +68,8 @@ def test_packet_rate_drops_and_bad_frames_are_counted():
             heartbeat() if k % 100 == 0 else mavlink2.MAVLink_attitude_message(k, 0, 0, 0, 0, 0, 0)
         ):
             store.ingest(m, k / 100.0)
-        if k % 10 == 0:
-            store.view(k / 100.0)  # the UI samples the counters as it redraws
-    assert store.view(2.0).packet_rate_hz == pytest.approx(100.0, rel=0.06)
+    assert store.view(1.99).packet_rate_hz == 100.0
+    assert store.view(3.5).packet_rate_hz == 0.0  # silence
     radio.wire(mavlink2.MAVLink_attitude_message(0, 0, 0, 0, 0, 0, 0))  # sent, never arrives
     radio.wire(mavlink2.MAVLink_attitude_message(0, 0, 0, 0, 0, 0, 0))
     for m in radio.roundtrip(mavlink2.MAVLink_attitude_message(0, 0, 0, 0, 0, 0, 0)):

@@ -1,0 +1,241 @@
+"""The app driven by keys (Textual Pilot): actions, dialogs, refusals, link loss.
+
+The vehicle is the scripted UDP vehicle of fake_vehicle.py (the real emulator is driven in
+tests/e2e/test_gcs_tui_e2e.py).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from pathlib import Path
+
+import pytest
+from textual.widgets import DataTable, Input, OptionList, Static
+
+from gcs_tui.app import GcsApp, check_takeoff_altitude, in_air
+from gcs_tui.connection import parse_connection
+from gcs_tui.link import MavClient
+from gcs_tui.modes import PX4_SELECTABLE
+from gcs_tui.screens.base import LinkBanner
+from gcs_tui.screens.modals import ConfirmScreen, PromptScreen
+from gcs_tui.store import TelemetryStore, VehicleView
+from tests.gcs_tui.conftest import free_port
+from tests.gcs_tui.fake_vehicle import FakeVehicle
+
+SIZE = (120, 40)
+
+
+async def until(pilot, pred, timeout_s: float = 5.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        await pilot.pause(0.05)
+    return pred()
+
+
+@pytest.fixture
+def live():
+    port = free_port()
+    store = TelemetryStore(link_timeout_s=0.8)
+    client = MavClient(parse_connection(f"udpin:127.0.0.1:{port}"), store)
+    client.start()
+    with FakeVehicle(port) as vehicle:
+        yield GcsApp(store, client, f"udpin:127.0.0.1:{port}"), vehicle
+
+
+@pytest.mark.asyncio
+async def test_arm_then_disarm_in_flight_asks_and_forces(live):
+    app, vehicle = live
+    async with app.run_test(size=SIZE) as pilot:
+        assert await until(pilot, lambda: app.store.view(app.clock()).connected)
+        await pilot.press("a")
+        assert await until(pilot, lambda: app.store.view(app.clock()).armed)
+        vehicle.landed_state = 2  # in the air
+        assert await until(pilot, lambda: app.store.view(app.clock()).landed_state == 2)
+        await pilot.press("D")
+        await pilot.pause(0.1)
+        assert isinstance(app.screen, ConfirmScreen)
+        await pilot.press("y")
+        assert await until(pilot, lambda: not vehicle.armed)
+        last = vehicle.of_type("COMMAND_LONG")[-1]
+        assert (last.command, last.param1, last.param2) == (400, 0.0, 21196.0)
+
+
+@pytest.mark.asyncio
+async def test_disarm_on_the_ground_needs_no_confirmation(live):
+    app, vehicle = live
+    vehicle.armed = True
+    async with app.run_test(size=SIZE) as pilot:
+        assert await until(pilot, lambda: app.store.view(app.clock()).armed)
+        await pilot.press("D")
+        assert await until(pilot, lambda: not vehicle.armed)
+        assert vehicle.of_type("COMMAND_LONG")[-1].param2 == 0.0
+
+
+@pytest.mark.asyncio
+async def test_mode_menu_sends_do_set_mode(live):
+    app, vehicle = live
+    async with app.run_test(size=SIZE) as pilot:
+        assert await until(pilot, lambda: app.store.view(app.clock()).connected)
+        await pilot.press("m")
+        await pilot.pause(0.1)
+        menu = app.screen.query_one(OptionList)
+        assert menu.highlighted == PX4_SELECTABLE.index("POSCTL")  # starts at the current mode
+        await pilot.press("down", "down", "down")  # OFFBOARD, AUTO.TAKEOFF, AUTO.LOITER
+        await pilot.press("enter")
+        assert await until(
+            pilot, lambda: any(m.command == 176 for m in vehicle.of_type("COMMAND_LONG"))
+        )
+        m = [m for m in vehicle.of_type("COMMAND_LONG") if m.command == 176][-1]
+        assert (m.param2, m.param3) == (4.0, 3.0)  # AUTO.LOITER
+
+
+@pytest.mark.asyncio
+async def test_takeoff_prompt_refuses_bad_altitudes(live):
+    app, vehicle = live
+    async with app.run_test(size=SIZE) as pilot:
+        assert await until(pilot, lambda: app.store.view(app.clock()).home_alt_m is not None)
+        await pilot.press("t")
+        await pilot.pause(0.1)
+        prompt = app.screen
+        assert isinstance(prompt, PromptScreen)
+        prompt.query_one(Input).value = "high"
+        await pilot.press("enter")
+        await pilot.pause(0.05)
+        assert "not a number" in str(prompt.query_one("#error", Static).render())
+        assert app.screen is prompt
+        prompt.query_one(Input).value = "12"
+        await pilot.press("enter")
+        assert await until(
+            pilot, lambda: any(m.command == 22 for m in vehicle.of_type("COMMAND_LONG"))
+        )
+        assert [m for m in vehicle.of_type("COMMAND_LONG") if m.command == 22][-1].param7 == 500.0
+
+
+@pytest.mark.asyncio
+async def test_parameter_edit_shows_refusal_and_confirmation(live):
+    app, vehicle = live
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("3")
+        table = app.screen.query_one(DataTable)
+        assert await until(pilot, lambda: table.row_count == 3)
+        table.move_cursor(row=table.get_row_index("MPC_THR_HOVER"))
+        await pilot.press("enter")
+        await pilot.pause(0.1)
+        prompt = app.screen
+        prompt.query_one(Input).value = "nan"
+        await pilot.press("enter")
+        await pilot.pause(0.05)
+        assert "NaN" in str(prompt.query_one("#error", Static).render())
+        prompt.query_one(Input).value = "0.95"  # outside the vehicle's limit
+        await pilot.press("enter")
+        status = app.screen.query_one("#pstatus", Static)
+        assert await until(pilot, lambda: "REFUSED" in str(status.render()))
+        assert "kept 0.5" in str(status.render())
+        await pilot.press("enter")
+        await pilot.pause(0.1)
+        app.screen.query_one(Input).value = "0.45"
+        await pilot.press("enter")
+        assert await until(pilot, lambda: "confirmed" in str(status.render()))
+        assert vehicle.params["MPC_THR_HOVER"] == pytest.approx(0.45)
+        assert await until(pilot, lambda: table.get_cell("MPC_THR_HOVER", "value") == "0.45")
+
+
+@pytest.mark.asyncio
+async def test_parameter_file_load_sends_only_differences(live, tmp_path):
+    app, vehicle = live
+    f = tmp_path / "p.params"
+    f.write_text("MPC_THR_HOVER 0.5\nMIS_TAKEOFF_ALT 4\nNOT_A_PARAM 1\n")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("3")
+        table = app.screen.query_one(DataTable)
+        assert await until(pilot, lambda: table.row_count == 3)
+        app.screen.load_file(f)
+        status = app.screen.query_one("#pstatus", Static)
+        assert await until(pilot, lambda: "1 changed" in str(status.render()))
+        assert "unknown to this vehicle: NOT_A_PARAM" in str(status.render())
+        assert vehicle.params["MIS_TAKEOFF_ALT"] == 4.0
+        assert [m.param_id for m in vehicle.of_type("PARAM_SET")] == ["MIS_TAKEOFF_ALT"]
+
+
+@pytest.mark.asyncio
+async def test_mission_upload_of_a_malformed_file_is_a_message_not_a_crash(live, tmp_path):
+    app, vehicle = live
+    bad = tmp_path / "bad.plan"
+    bad.write_text('{"fileType": "Plan", "mission": {"items": [{"command": 16}]}}')
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("4")
+        await pilot.press("u")
+        await pilot.pause(0.1)
+        prompt = app.screen
+        prompt.query_one(Input).value = str(bad)
+        await pilot.press("enter")
+        await pilot.pause(0.05)
+        assert "item 1: missing 'params'" in str(prompt.query_one("#error", Static).render())
+        prompt.query_one(Input).value = str(Path(__file__).parent / "data" / "square.plan")
+        await pilot.press("enter")
+        table = app.screen.query_one(DataTable)
+        assert await until(pilot, lambda: table.row_count == 4)
+        assert [m.command for m in vehicle.mission] == [22, 16, 16, 20]
+
+
+@pytest.mark.asyncio
+async def test_offboard_streaming_stops_when_leaving_the_screen(live):
+    app, vehicle = live
+    async with app.run_test(size=SIZE) as pilot:
+        assert await until(pilot, lambda: app.store.view(app.clock()).connected)
+        await pilot.press("5")
+        await pilot.press("right", "right", "space")
+        streamer = app.client.offboard
+        assert await until(pilot, lambda: len(vehicle.of_type("SET_ATTITUDE_TARGET")) >= 3)
+        assert streamer.target()[0] == 2.0
+        await pilot.press("1")
+        await pilot.pause(0.1)
+        assert not streamer.running and streamer.stop_reason == "left the offboard screen"
+        n = len(vehicle.of_type("SET_ATTITUDE_TARGET"))
+        await asyncio.sleep(0.2)
+        assert len(vehicle.of_type("SET_ATTITUDE_TARGET")) == n
+
+
+@pytest.mark.asyncio
+async def test_link_lost_banner_appears_when_heartbeats_stop(live):
+    app, vehicle = live
+    async with app.run_test(size=SIZE) as pilot:
+        banner = app.screen.query_one(LinkBanner)
+        assert await until(pilot, lambda: app.store.view(app.clock()).connected)
+        await pilot.pause(0.3)
+        assert not banner.has_class("shown")
+        vehicle.heartbeats = False
+        assert await until(
+            pilot, lambda: "LINK LOST" in str(banner.render()) and banner.has_class("shown")
+        )
+        assert any("LINK LOST" in ln.text for ln in app.store.messages_after(0))
+
+
+@pytest.mark.asyncio
+async def test_a_link_that_failed_to_open_is_shown_in_the_ui():
+    app = GcsApp(
+        TelemetryStore(),
+        None,
+        "udpin:0.0.0.0:14550",
+        link_error="UDP port 0.0.0.0:14550 is already in use",
+    )
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause(0.2)
+        banner = app.screen.query_one(LinkBanner)
+        assert "already in use" in str(banner.render())
+        await pilot.press("a")  # an action without a link is refused, not a traceback
+        await pilot.pause(0.1)
+        assert app.is_running
+
+
+def test_takeoff_altitude_check_and_in_air_rule():
+    assert check_takeoff_altitude("10") == ""
+    assert "between" in check_takeoff_altitude("nan")
+    assert "between" in check_takeoff_altitude("0.1")
+    assert in_air(VehicleView(landed_state=2)) and not in_air(VehicleView(landed_state=1))
+    assert in_air(VehicleView(armed=True, alt_m=3.0)) and not in_air(
+        VehicleView(armed=False, alt_m=3.0)
+    )
