@@ -8,11 +8,12 @@ per peer, so a truncated datagram from one client can never corrupt another clie
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import development as M
 
-__all__ = ["Decoder", "Encoder", "M", "RxCounters"]
+__all__ = ["Decoder", "Encoder", "M", "ProtocolVersionMessage", "RxCounters"]
 
 MAV_COMP_ID_AUTOPILOT1 = 1
 _HEADER_LEN_V1 = 6
@@ -102,3 +103,50 @@ class Decoder:
         mav.buf = bytearray()
         mav.buf_index = 0
         mav.expected_length = _HEADER_LEN_V1 + 2
+
+
+MSG_ID_PROTOCOL_VERSION = 300
+PROTOCOL_VERSION_CRC_EXTRA = 217  # from the standard.xml definition (checked by a test)
+
+
+class ProtocolVersionMessage(M.MAVLink_message):
+    """PROTOCOL_VERSION (300). pymavlink 2.4.50 ships the command (519) but not the message,
+    so this one message is defined here with the same wire layout as ``standard.xml``."""
+
+    id = MSG_ID_PROTOCOL_VERSION
+    msgname = "PROTOCOL_VERSION"
+    fieldnames = (
+        "version",
+        "min_version",
+        "max_version",
+        "spec_version_hash",
+        "library_version_hash",
+    )
+    crc_extra = PROTOCOL_VERSION_CRC_EXTRA
+    _packer = struct.Struct("<HHH8s8s")
+
+    def __init__(
+        self,
+        version: int = 200,
+        min_version: int = 100,
+        max_version: int = 200,
+        spec_version_hash: bytes = b"\0" * 8,
+        library_version_hash: bytes = b"\0" * 8,
+    ):
+        M.MAVLink_message.__init__(self, self.id, self.msgname)
+        self._fieldnames = list(self.fieldnames)
+        self.version = version
+        self.min_version = min_version
+        self.max_version = max_version
+        self.spec_version_hash = spec_version_hash
+        self.library_version_hash = library_version_hash
+
+    def pack(self, mav, force_mavlink1: bool = False) -> bytes:
+        payload = self._packer.pack(
+            self.version,
+            self.min_version,
+            self.max_version,
+            bytes(self.spec_version_hash)[:8],
+            bytes(self.library_version_hash)[:8],
+        )
+        return self._pack(mav, self.crc_extra, payload, force_mavlink1=force_mavlink1)

@@ -157,3 +157,42 @@ class CommandService:
 
 def _nan_key(v: float) -> float | str:
     return "nan" if v != v else v
+
+
+def install_vehicle_commands(commands: CommandService, vehicle) -> None:
+    """Arming, mode changes and flight termination, answered by ``vehicle``
+    (an :class:`autopilot.vehicle.Vehicle`)."""
+    from autopilot.mavlink.modes import mode_from_px4
+
+    def arm_disarm(cmd: Command, peer: Peer) -> Result:
+        if not cmd.given(1) or cmd.p(1) not in (0.0, 1.0):
+            return Result(DENIED, text="ARM_DISARM: param1 must be 1 (arm) or 0 (disarm)")
+        force = cmd.given(2) and cmd.p(2) in (21196.0, 2989.0)
+        res = vehicle.arm(force) if cmd.p(1) == 1.0 else vehicle.disarm(force)
+        return Result(res.result, text=res.text)
+
+    def do_set_mode(cmd: Command, peer: Peer) -> Result:
+        if not cmd.given(1) or not cmd.given(2):
+            return Result(DENIED, text="DO_SET_MODE: base mode and custom main mode needed")
+        base = int(cmd.p(1))
+        if not base & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return Result(DENIED, text="DO_SET_MODE: only PX4 custom modes are supported")
+        main = cmd.p(2)
+        sub = cmd.p(3) if cmd.given(3) else 0.0
+        if main != int(main) or sub != int(sub):
+            return Result(DENIED, text="DO_SET_MODE: mode numbers must be whole")
+        mode = mode_from_px4(int(main), int(sub))
+        if mode is None:
+            return Result(DENIED, text=f"DO_SET_MODE: unknown PX4 mode {int(main)}/{int(sub)}")
+        res = vehicle.set_mode(mode)
+        return Result(res.result, text=res.text)
+
+    def terminate(cmd: Command, peer: Peer) -> Result:
+        if not cmd.given(1) or cmd.p(1) <= 0.5:
+            return Result(ACCEPTED)
+        res = vehicle.disarm(force=True)
+        return Result(res.result, text="flight termination: motors stopped")
+
+    commands.register(M.MAV_CMD_COMPONENT_ARM_DISARM, arm_disarm)
+    commands.register(M.MAV_CMD_DO_SET_MODE, do_set_mode)
+    commands.register(M.MAV_CMD_DO_FLIGHTTERMINATION, terminate)

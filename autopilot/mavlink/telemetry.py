@@ -1,0 +1,607 @@
+"""Telemetry streams, message intervals, one-shot requests and the vehicle's identity.
+
+Streams are scheduled in simulated time (so a log of a run has the same samples at every
+speed). Each message has a default rate from its TEL_* parameter; MAV_CMD_SET_MESSAGE_INTERVAL
+overrides it per message id (-1 = off, 0 = back to the default) and MESSAGE_INTERVAL reports the
+rate in force. MAV_CMD_REQUEST_MESSAGE (and the legacy REQUEST_AUTOPILOT_CAPABILITIES,
+REQUEST_PROTOCOL_VERSION, GET_HOME_POSITION) send one message to the asking peer.
+
+Reported values are the vehicle's estimate (what a real autopilot knows), not the truth;
+battery figures come from the battery model (a sensor in its own right).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from autopilot.mavlink.codec import MSG_ID_PROTOCOL_VERSION, M, ProtocolVersionMessage
+from autopilot.mavlink.commands import (
+    ACCEPTED,
+    DENIED,
+    FAILED,
+    UNSUPPORTED,
+    Command,
+    CommandService,
+    Result,
+)
+from autopilot.mavlink.router import Peer, Router
+from autopilot.parameters import ParamStore
+
+MAV_TYPE_TRICOPTER = 15
+MAV_AUTOPILOT_PX4 = 12
+UINT16_MAX = 0xFFFF
+INT16_MAX = 0x7FFF
+
+# (message id, TEL_* parameter that sets its default rate)
+STREAMS: tuple[tuple[int, str], ...] = (
+    (M.MAVLINK_MSG_ID_HEARTBEAT, ""),  # fixed 1 Hz default
+    (M.MAVLINK_MSG_ID_SYS_STATUS, "TEL_SYS_HZ"),
+    (M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, "TEL_SYS_HZ"),
+    (M.MAVLINK_MSG_ID_BATTERY_STATUS, "TEL_SYS_HZ"),
+    (M.MAVLINK_MSG_ID_ATTITUDE, "TEL_ATT_HZ"),
+    (M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, "TEL_ATT_HZ"),
+    (M.MAVLINK_MSG_ID_ATTITUDE_TARGET, "TEL_ATT_TGT_HZ"),
+    (M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, "TEL_POS_HZ"),
+    (M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, "TEL_POS_HZ"),
+    (M.MAVLINK_MSG_ID_VFR_HUD, "TEL_HUD_HZ"),
+    (M.MAVLINK_MSG_ID_ALTITUDE, "TEL_HUD_HZ"),
+    (M.MAVLINK_MSG_ID_GPS_RAW_INT, "TEL_GPS_HZ"),
+    (M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW, "TEL_SERVO_HZ"),
+    (M.MAVLINK_MSG_ID_HOME_POSITION, "TEL_HOME_HZ"),
+    (M.MAVLINK_MSG_ID_DEBUG_VECT, "TEL_CTL_HZ"),
+)
+MAX_RATE_HZ = 1000.0
+
+# MAV_SYS_STATUS_SENSOR bits we report
+S_GYRO = M.MAV_SYS_STATUS_SENSOR_3D_GYRO
+S_ACCEL = M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+S_MAG = M.MAV_SYS_STATUS_SENSOR_3D_MAG
+S_BARO = M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+S_GPS = M.MAV_SYS_STATUS_SENSOR_GPS
+S_RATE = M.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+S_ATT = M.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+S_YAW = M.MAV_SYS_STATUS_SENSOR_YAW_POSITION
+S_Z = M.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+S_MOTORS = M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+S_AHRS = M.MAV_SYS_STATUS_AHRS
+S_BATTERY = M.MAV_SYS_STATUS_SENSOR_BATTERY
+S_PREARM = M.MAV_SYS_STATUS_PREARM_CHECK
+
+CAPABILITIES = (
+    M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+    | M.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
+)
+FLIGHT_SW_VERSION = (0 << 24) | (1 << 16) | (0 << 8) | 255  # 0.1.0, FIRMWARE_VERSION_TYPE_OFFICIAL
+
+
+@dataclass
+class _Stream:
+    msg_id: int
+    param: str
+    override_us: int | None = None  # set by SET_MESSAGE_INTERVAL; -1 = disabled
+    next_due_s: float = 0.0
+
+
+class TelemetryService:
+    """Streams for every peer plus the request/interval commands (router service shape)."""
+
+    def __init__(
+        self,
+        router: Router,
+        vehicle,
+        store: ParamStore,
+        commands: CommandService,
+        prearm: Callable[[], list[str]] | None = None,
+        load: Callable[[], float] | None = None,
+    ) -> None:
+        """``vehicle`` is an :class:`autopilot.vehicle.Vehicle`; ``load()`` the loop's CPU
+        load (0..1) for SYS_STATUS."""
+        self.router = router
+        self.v = vehicle
+        self.store = store
+        self.prearm = prearm or vehicle.prearm_failures
+        self.load = load or (lambda: 0.0)
+        self.streams = {mid: _Stream(mid, p) for mid, p in STREAMS}
+        self._next_any = 0.0
+        self._extra_defaults: dict[int, float] = {}
+        self.builders: dict[int, Callable[[], list]] = {
+            M.MAVLINK_MSG_ID_HEARTBEAT: lambda: [self.heartbeat()],
+            M.MAVLINK_MSG_ID_SYS_STATUS: lambda: [self.sys_status()],
+            M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: lambda: [self.extended_sys_state()],
+            M.MAVLINK_MSG_ID_BATTERY_STATUS: lambda: [self.battery_status()],
+            M.MAVLINK_MSG_ID_ATTITUDE: lambda: [self.attitude()],
+            M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: lambda: [self.attitude_quaternion()],
+            M.MAVLINK_MSG_ID_ATTITUDE_TARGET: lambda: [self.attitude_target()],
+            M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: lambda: [self.local_position()],
+            M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: lambda: [self.global_position()],
+            M.MAVLINK_MSG_ID_VFR_HUD: lambda: [self.vfr_hud()],
+            M.MAVLINK_MSG_ID_ALTITUDE: lambda: [self.altitude()],
+            M.MAVLINK_MSG_ID_GPS_RAW_INT: lambda: [self.gps_raw()],
+            M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: lambda: [self.servo_output()],
+            M.MAVLINK_MSG_ID_HOME_POSITION: lambda: [self.home_position()],
+            M.MAVLINK_MSG_ID_DEBUG_VECT: self.controller_internals,
+            M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: lambda: [self.autopilot_version()],
+            MSG_ID_PROTOCOL_VERSION: lambda: [ProtocolVersionMessage()],
+        }
+        c = commands
+        c.register(M.MAV_CMD_SET_MESSAGE_INTERVAL, self._cmd_set_interval)
+        c.register(M.MAV_CMD_GET_MESSAGE_INTERVAL, self._cmd_get_interval)
+        c.register(M.MAV_CMD_REQUEST_MESSAGE, self._cmd_request_message)
+        c.register(
+            M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+            lambda cmd, peer: self._one_shot(M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, peer),
+        )
+        c.register(
+            M.MAV_CMD_REQUEST_PROTOCOL_VERSION,
+            lambda cmd, peer: self._one_shot(MSG_ID_PROTOCOL_VERSION, peer),
+        )
+        c.register(
+            M.MAV_CMD_GET_HOME_POSITION,
+            lambda cmd, peer: self._one_shot(M.MAVLINK_MSG_ID_HOME_POSITION, peer),
+        )
+        store.on_change("TEL_", lambda n, v: self._reschedule())
+
+    # -- scheduling ----------------------------------------------------------------------------
+    def add_stream(
+        self, msg_id: int, builder: Callable[[], list], param: str = "", default_hz: float = 0.0
+    ) -> None:
+        """Register another stream (missions: MISSION_CURRENT, CURRENT_MODE ...).
+
+        ``param`` names its TEL_*-style rate parameter; without one ``default_hz`` applies.
+        """
+        self.builders[msg_id] = builder
+        self.streams[msg_id] = _Stream(msg_id, param)
+        self._extra_defaults[msg_id] = float(default_hz)
+        self._reschedule()
+
+    def rate_hz(self, msg_id: int) -> float:
+        """The rate in force for ``msg_id`` (0 = off)."""
+        s = self.streams.get(msg_id)
+        if s is None:
+            return 0.0
+        if s.override_us is not None:
+            return 0.0 if s.override_us < 0 else 1e6 / s.override_us
+        return self.default_rate_hz(msg_id)
+
+    def default_rate_hz(self, msg_id: int) -> float:
+        s = self.streams[msg_id]
+        if s.param:
+            return float(self.store[s.param])
+        if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT:
+            return 1.0
+        return self._extra_defaults.get(msg_id, 0.0)
+
+    def _reschedule(self) -> None:
+        self._next_any = 0.0
+
+    def tick(self, now_s: float) -> None:
+        """Send every stream that is due at simulated time ``now_s``."""
+        if now_s < self._next_any:
+            return
+        next_any = math.inf
+        send = self.router.send
+        for s in self.streams.values():
+            hz = self.rate_hz(s.msg_id)
+            if hz <= 0.0:
+                continue
+            period = 1.0 / hz
+            if now_s + 1e-9 >= s.next_due_s:
+                for msg in self.builders[s.msg_id]():
+                    send(msg)
+                # keep the phase (no drift); skip missed slots instead of bursting
+                s.next_due_s += period
+                if s.next_due_s <= now_s:
+                    s.next_due_s = now_s + period
+            next_any = min(next_any, s.next_due_s)
+        self._next_any = next_any
+
+    # -- commands ------------------------------------------------------------------------------
+    def _cmd_set_interval(self, cmd: Command, peer: Peer) -> Result:
+        if not cmd.given(1) or not cmd.given(2):
+            return Result(DENIED, text="SET_MESSAGE_INTERVAL: message id and interval needed")
+        mid = int(cmd.p(1))
+        us = cmd.p(2)
+        if mid != cmd.p(1) or mid not in self.streams:
+            return Result(UNSUPPORTED, text=f"SET_MESSAGE_INTERVAL: no stream for message {mid}")
+        s = self.streams[mid]
+        if us == 0:
+            s.override_us = None
+        elif us < 0:
+            s.override_us = -1
+        else:
+            s.override_us = max(round(us), round(1e6 / MAX_RATE_HZ))
+        s.next_due_s = 0.0
+        self._reschedule()
+        return Result(ACCEPTED)
+
+    def _cmd_get_interval(self, cmd: Command, peer: Peer) -> Result:
+        if not cmd.given(1):
+            return Result(DENIED)
+        mid = int(cmd.p(1))
+        if mid not in self.streams:
+            self.router.send(M.MAVLink_message_interval_message(mid, 0), peer)
+            return Result(ACCEPTED)
+        hz = self.rate_hz(mid)
+        self.router.send(
+            M.MAVLink_message_interval_message(mid, -1 if hz <= 0 else round(1e6 / hz)), peer
+        )
+        return Result(ACCEPTED)
+
+    def _cmd_request_message(self, cmd: Command, peer: Peer) -> Result:
+        if not cmd.given(1) or cmd.p(1) != int(cmd.p(1)) or cmd.p(1) < 0:
+            return Result(DENIED, text="REQUEST_MESSAGE: bad message id")
+        return self._one_shot(int(cmd.p(1)), peer)
+
+    def _one_shot(self, mid: int, peer: Peer) -> Result:
+        builder = self.builders.get(mid)
+        if builder is None:
+            return Result(UNSUPPORTED, result_param2=mid)
+        try:
+            msgs = builder()
+        except Exception:
+            return Result(FAILED, result_param2=mid)
+        for m in msgs:
+            self.router.send(m, peer)
+        return Result(ACCEPTED, result_param2=mid)
+
+    # -- messages ------------------------------------------------------------------------------
+    def _boot_ms(self) -> int:
+        return int(self.v.time_s * 1000.0) & 0xFFFFFFFF
+
+    def _boot_us(self) -> int:
+        return int(self.v.time_s * 1e6)
+
+    def heartbeat(self) -> M.MAVLink_heartbeat_message:
+        v = self.v
+        base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | M.MAV_MODE_FLAG_STABILIZE_ENABLED
+        if v.armed:
+            base |= M.MAV_MODE_FLAG_SAFETY_ARMED
+        name = v.mode.name
+        if v.mode.is_auto or name == "OFFBOARD":
+            base |= M.MAV_MODE_FLAG_GUIDED_ENABLED
+            if v.mode.is_auto:
+                base |= M.MAV_MODE_FLAG_AUTO_ENABLED
+        else:
+            base |= M.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        if v.failsafe:
+            status = M.MAV_STATE_CRITICAL
+        elif v.armed:
+            status = M.MAV_STATE_ACTIVE
+        else:
+            status = M.MAV_STATE_STANDBY
+        return M.MAVLink_heartbeat_message(
+            MAV_TYPE_TRICOPTER, MAV_AUTOPILOT_PX4, base, v.mode.custom_mode, status, 3
+        )
+
+    def sensor_bits(self) -> tuple[int, int, int]:
+        """SYS_STATUS (present, enabled, health), honest: health follows the simulation."""
+        v = self.v
+        present = (
+            S_GYRO
+            | S_ACCEL
+            | S_MAG
+            | S_BARO
+            | S_GPS
+            | S_RATE
+            | S_ATT
+            | S_YAW
+            | S_Z
+            | S_MOTORS
+            | S_AHRS
+            | S_BATTERY
+            | S_PREARM
+        )
+        enabled = present
+        health = S_GYRO | S_ACCEL | S_MAG | S_BARO | S_RATE | S_ATT | S_YAW | S_Z
+        if v.sensors.gps_fix >= 3:
+            health |= S_GPS
+        if v.estimator.aligned:
+            health |= S_AHRS
+        if (
+            min(self.store["SIM_MOT1_EFF"], self.store["SIM_MOT2_EFF"], self.store["SIM_MOT3_EFF"])
+            > 0.0
+        ):
+            health |= S_MOTORS
+        if v.battery_remaining() > self.store["BAT_CRIT_THR"]:
+            health |= S_BATTERY
+        if v.fc is None:
+            health &= ~(S_RATE | S_ATT | S_YAW | S_Z)
+        if not self.prearm():
+            health |= S_PREARM
+        return present, enabled, health
+
+    def sys_status(self) -> M.MAVLink_sys_status_message:
+        tr = self.v.sim.truth()
+        present, enabled, health = self.sensor_bits()
+        rx = self.router.rx_counters()
+        total = rx.frames + rx.dropped
+        drop = int(10000 * rx.dropped / total) if total else 0
+        return M.MAVLink_sys_status_message(
+            present,
+            enabled,
+            health,
+            min(1000, int(self.load() * 1000)),
+            int(tr.battery_voltage_v * 1000),
+            int(tr.battery_current_a * 100),
+            max(0, min(100, round(tr.battery_remaining * 100))),
+            min(10000, drop),
+            min(65535, rx.dropped),
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+        )
+
+    def extended_sys_state(self) -> M.MAVLink_extended_sys_state_message:
+        return M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_UNDEFINED, self.v.landed_state)
+
+    def battery_status(self) -> M.MAVLink_battery_status_message:
+        tr = self.v.sim.truth()
+        rem = tr.battery_remaining
+        if rem <= self.store["BAT_CRIT_THR"]:
+            charge = M.MAV_BATTERY_CHARGE_STATE_CRITICAL
+        elif rem <= self.store["BAT_LOW_THR"]:
+            charge = M.MAV_BATTERY_CHARGE_STATE_LOW
+        else:
+            charge = M.MAV_BATTERY_CHARGE_STATE_OK
+        mv = min(65534, int(tr.battery_voltage_v * 1000))
+        return M.MAVLink_battery_status_message(
+            0,
+            M.MAV_BATTERY_FUNCTION_ALL,
+            M.MAV_BATTERY_TYPE_LIPO,
+            INT16_MAX,
+            [mv] + [UINT16_MAX] * 9,
+            int(tr.battery_current_a * 100),
+            -1,
+            -1,
+            max(0, min(100, round(rem * 100))),
+            0,
+            charge,
+            [0, 0, 0, 0],
+            0,
+            0,
+        )
+
+    def attitude(self) -> M.MAVLink_attitude_message:
+        e = self.v.est
+        phi, theta, psi = e.euler_rad
+        p, q, r = e.omega_body_rad_s
+        return M.MAVLink_attitude_message(self._boot_ms(), phi, theta, psi, p, q, r)
+
+    def attitude_quaternion(self) -> M.MAVLink_attitude_quaternion_message:
+        e = self.v.est
+        w, x, y, z = e.quaternion_wxyz
+        p, q, r = e.omega_body_rad_s
+        return M.MAVLink_attitude_quaternion_message(
+            self._boot_ms(), w, x, y, z, p, q, r, [0.0, 0.0, 0.0, 0.0]
+        )
+
+    def attitude_target(self) -> M.MAVLink_attitude_target_message:
+        v = self.v
+        sp = v.setpoint
+        phi, theta = float(sp.euler_rad[0]), float(sp.euler_rad[1])
+        psi = v.fc.internals().get("psi_sp_rad", sp.euler_rad[2]) if v.fc else sp.euler_rad[2]
+        q = _euler_to_quat(phi, theta, float(psi))
+        rate = sp.yaw_rate_rad_s if sp.yaw_rate_rad_s is not None else 0.0
+        thrust = v.thrust_cmd_n / v.hover_thrust_n * self.store["MPC_THR_HOVER"]
+        return M.MAVLink_attitude_target_message(
+            self._boot_ms(), 0x03, list(q), 0.0, 0.0, float(rate), max(0.0, min(1.0, thrust))
+        )
+
+    def local_position(self) -> M.MAVLink_local_position_ned_message:
+        e = self.v.est
+        (x, y, z), (vx, vy, vz) = e.position_ned_m, e.velocity_ned_m_s
+        return M.MAVLink_local_position_ned_message(self._boot_ms(), x, y, z, vx, vy, vz)
+
+    def global_position(self) -> M.MAVLink_global_position_int_message:
+        v = self.v
+        e = v.est
+        n, east, d = e.position_ned_m
+        lat, lon, alt = v.home.ned_to_geodetic(n, east, d)
+        vn, ve, vd = e.velocity_ned_m_s
+        hdg = math.degrees(e.euler_rad[2]) % 360.0
+        return M.MAVLink_global_position_int_message(
+            self._boot_ms(),
+            round(lat * 1e7),
+            round(lon * 1e7),
+            round(alt * 1000),
+            round(-d * 1000),
+            _i16(vn * 100),
+            _i16(ve * 100),
+            _i16(vd * 100),
+            round(hdg * 100) % 36000,
+        )
+
+    def gps_raw(self) -> M.MAVLink_gps_raw_int_message:
+        v = self.v
+        s = v.sensors
+        n, e, d = (float(x) for x in s.gps_position_ned_m)
+        lat, lon, alt = v.home.ned_to_geodetic(n, e, d)
+        vn, ve = float(s.gps_velocity_ned_m_s[0]), float(s.gps_velocity_ned_m_s[1])
+        fix = int(s.gps_fix)
+        speed = math.hypot(vn, ve)
+        cog = (math.degrees(math.atan2(ve, vn)) % 360.0) if speed > 0.2 else 0.0
+        if fix < 2:
+            lat = lon = 0.0
+            alt = 0.0
+        return M.MAVLink_gps_raw_int_message(
+            self._boot_us(),
+            fix,
+            round(lat * 1e7),
+            round(lon * 1e7),
+            round(alt * 1000),
+            80 if fix >= 3 else UINT16_MAX,
+            120 if fix >= 3 else UINT16_MAX,
+            min(65534, round(speed * 100)),
+            round(cog * 100) % 36000 if speed > 0.2 else UINT16_MAX,
+            int(s.gps_satellites),
+            round(alt * 1000),
+            500,
+            800,
+            100,
+            0,
+            0,
+        )
+
+    def vfr_hud(self) -> M.MAVLink_vfr_hud_message:
+        v = self.v
+        e = v.est
+        vn, ve, vd = e.velocity_ned_m_s
+        gs = math.hypot(vn, ve)
+        alt = v.home.alt_amsl_m - e.position_ned_m[2]
+        throttle = round(100 * v.thrust_cmd_n / v.max_thrust_n) if v.armed else 0
+        hdg = round(math.degrees(e.euler_rad[2])) % 360
+        return M.MAVLink_vfr_hud_message(gs, gs, hdg, max(0, min(100, throttle)), alt, -vd)
+
+    def altitude(self) -> M.MAVLink_altitude_message:
+        v = self.v
+        h = -v.est.position_ned_m[2]
+        baro = float(v.sensors.baro_alt_m)
+        amsl = v.home.alt_amsl_m + h
+        return M.MAVLink_altitude_message(
+            self._boot_us(), v.home.alt_amsl_m + baro, amsl, h, h, float("nan"), h
+        )
+
+    def servo_output(self) -> M.MAVLink_servo_output_raw_message:
+        v = self.v
+        wmax = v.p.max_rotor_speed_rad_s
+        lim = v.p.servo_limit_rad
+        motors = [
+            (1000 + round(1000 * min(1.0, max(0.0, float(w) / wmax)))) if v.armed else 900
+            for w in v.w_ref
+        ]
+        tail = 1500 + round(500 * max(-1.0, min(1.0, v.alpha_cmd / lim)))
+        return M.MAVLink_servo_output_raw_message(
+            self._boot_us() & 0xFFFFFFFF,
+            0,
+            motors[0],
+            motors[1],
+            motors[2],
+            tail,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+        )
+
+    def home_position(self) -> M.MAVLink_home_position_message:
+        h = self.v.home
+        return M.MAVLink_home_position_message(
+            round(h.lat_deg * 1e7),
+            round(h.lon_deg * 1e7),
+            round(h.alt_amsl_m * 1000),
+            0.0,
+            0.0,
+            0.0,
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            0.0,
+            0.0,
+            self._boot_us(),
+        )
+
+    def autopilot_version(self) -> M.MAVLink_autopilot_version_message:
+        sysid = self.router.sysid
+        return M.MAVLink_autopilot_version_message(
+            CAPABILITIES,
+            FLIGHT_SW_VERSION,
+            0,
+            0,
+            0,
+            [0] * 8,
+            [0] * 8,
+            [0] * 8,
+            0,
+            0,
+            0x5452490000000000 | sysid,
+            [0] * 18,
+        )
+
+    def controller_internals(self) -> list:
+        """DEBUG_VECT per channel c in (phi, the, psi, h), documented in docs/MAVLINK.md:
+
+        ``G.c`` = fuzzy gains (G_R, G_S, G_T) or, for ARST, ``A.c`` = (a1, a2, a3);
+        ``S.c`` = (s0, s1, s2); ``RT.c`` = (r0, r1, t0); ``E.c`` = (MIT error e = y - ym,
+        tracking error uc - y, reference-model output ym) or for ARST (prediction error,
+        tracking error, cond(M)).
+        """
+        v = self.v
+        if v.fc is None:
+            return []
+        d = v.fc.internals()
+        us = self._boot_us()
+        sp = v.setpoint
+        e = v.est
+        y = (e.euler_rad[0], e.euler_rad[1], e.euler_rad[2], -e.position_ned_m[2])
+        uc = (
+            sp.euler_rad[0],
+            sp.euler_rad[1],
+            d.get("psi_sp_rad", sp.euler_rad[2]),
+            d.get("alt_sp_m", y[3]),
+        )
+        out = []
+        arst = "phi.a1" in d
+        for i, (ch, short) in enumerate(
+            (("phi", "phi"), ("theta", "the"), ("psi", "psi"), ("h", "h"))
+        ):
+            g = d.get
+            if arst:
+                first = (f"A.{short}", g(f"{ch}.a1", 0.0), g(f"{ch}.a2", 0.0), g(f"{ch}.a3", 0.0))
+                err = (g(f"{ch}.eps", 0.0), uc[i] - y[i], g(f"{ch}.cond", 0.0))
+            else:
+                first = (
+                    f"G.{short}",
+                    g(f"{ch}.G_R", 0.0),
+                    g(f"{ch}.G_S", 0.0),
+                    g(f"{ch}.G_T", 0.0),
+                )
+                err = (g(f"{ch}.e_mit", 0.0), uc[i] - y[i], g(f"{ch}.ym", 0.0))
+            trk = uc[i] - y[i]
+            if i == 2:
+                trk = (trk + math.pi) % (2 * math.pi) - math.pi
+                err = (err[0], trk, err[2])
+            for name, a, b, c in (
+                first,
+                (f"S.{short}", g(f"{ch}.s0", 0.0), g(f"{ch}.s1", 0.0), g(f"{ch}.s2", 0.0)),
+                (f"RT.{short}", g(f"{ch}.r0", 0.0), g(f"{ch}.r1", 0.0), g(f"{ch}.t0", 0.0)),
+                (f"E.{short}", *err),
+            ):
+                out.append(M.MAVLink_debug_vect_message(name.encode(), us, _f(a), _f(b), _f(c)))
+        return out
+
+
+def _f(x: float) -> float:
+    x = float(x)
+    return x if math.isfinite(x) else 0.0
+
+
+def _i16(x: float) -> int:
+    return max(-32768, min(32767, round(x)))
+
+
+def _euler_to_quat(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+    cr, sr = math.cos(phi / 2), math.sin(phi / 2)
+    cp, sp = math.cos(theta / 2), math.sin(theta / 2)
+    cy, sy = math.cos(psi / 2), math.sin(psi / 2)
+    return (
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    )

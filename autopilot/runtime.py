@@ -1,0 +1,260 @@
+"""Assembly: config -> links, router, services, simulation, vehicle, scheduler; and shutdown.
+
+Order of one tick (all on the scheduler's simulated clock):
+  1. input from every link is dispatched to the services (between ticks);
+  2. ``vehicle.control_step`` every Ts (sensors -> estimator -> setpoint -> control -> physics);
+  3. services' ``tick`` at 100 Hz (parameter streaming, command bookkeeping, missions ...);
+  4. ``vehicle.slow_step`` at 20 Hz (landed state, auto-disarm, setpoint-loss failsafes);
+  5. telemetry streams whenever one is due.
+
+Hooks for the missions package (issue 5), in :meth:`Runtime._build_services`: append a
+``MissionService`` to ``self.router.services``, set ``self.vehicle.navigator``, register
+commands with ``self.commands.register(MAV_CMD_..., handler)`` and streams with
+``self.telemetry.add_stream(...)``.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+
+from autopilot.config import Config
+from autopilot.mavlink.codec import M
+from autopilot.mavlink.commands import CommandService, install_vehicle_commands
+from autopilot.mavlink.housekeeping import HousekeepingService
+from autopilot.mavlink.link import LinkError, open_link
+from autopilot.mavlink.offboard import OffboardService
+from autopilot.mavlink.params import ParamService
+from autopilot.mavlink.router import Router
+from autopilot.mavlink.telemetry import TelemetryService
+from autopilot.parameters import ParamsError, ParamStore
+
+SERVICES_PERIOD_S = 0.01
+SLOW_PERIOD_S = 0.05
+PREARM_PERIOD_S = 1.0
+SEVERITY_NAMES = ("EMERG", "ALERT", "CRIT", "ERROR", "WARN", "NOTICE", "INFO", "DEBUG")
+
+
+class StartupError(RuntimeError):
+    """The emulator cannot start (bad params file, port in use ...); message is for the user."""
+
+
+class Runtime:
+    def __init__(self, cfg: Config, log=None) -> None:
+        self.cfg = cfg
+        self.log = log or (lambda text: None if cfg.quiet else print(text, flush=True))
+        self.links = []
+        self.tlog = None
+        self.router: Router | None = None
+        try:
+            self._build()
+        except BaseException:
+            self.close()
+            raise
+
+    # -- build ---------------------------------------------------------------------------------
+    def _build(self) -> None:
+        cfg = self.cfg
+        self.store = ParamStore()
+        for name, value in cfg.initial_params:
+            reason = self.store.check(name, value)
+            if reason is not None:
+                raise StartupError(f"config [params]: {reason}")
+            self.store.values[name] = float(value)
+        if cfg.controller != "fhybrid":
+            self.store.values["CTL_TYPE"] = 1.0
+        if cfg.params_path is not None:
+            try:
+                for w in self.store.load(cfg.params_path):
+                    self.log(f"warning: {w}")
+            except ParamsError as exc:
+                raise StartupError(str(exc)) from None
+        for spec in cfg.links():
+            try:
+                self.links.append(open_link(spec))
+            except LinkError as exc:
+                raise StartupError(str(exc)) from None
+        if not self.links:
+            raise StartupError("no links: give at least one --out, --listen or --serial")
+        sysid = cfg.effective_sysid
+        self._wall_epoch = time.time() - time.perf_counter()
+        hook = None
+        if cfg.log_dir is not None:
+            from autopilot.mavlink.tlog import TlogWriter
+
+            try:
+                self.tlog = TlogWriter(cfg.log_dir, sysid, self._clock_us)
+            except OSError as exc:
+                raise StartupError(str(exc)) from None
+            hook = self.tlog.write
+        self.router = Router(self.links, sysid, 1, frame_hook=hook)
+        if cfg.signing_key is not None:
+            from autopilot.mavlink.signing import SigningError, load_key, setup_signing
+
+            try:
+                setup_signing(self.router, load_key(cfg.signing_key), self._clock_us)
+            except SigningError as exc:
+                raise StartupError(str(exc)) from None
+        self._build_vehicle()
+        self._build_services()
+        self._build_scheduler()
+
+    def _build_vehicle(self) -> None:
+        from simulator import ParamsError as SimParamsError
+        from simulator import Simulation, load_params
+
+        cfg = self.cfg
+        rate = self.store["CTL_RATE_HZ"]
+        ts = 1.0 / rate
+        try:
+            p = load_params(cfg.preset, path=cfg.sim_params_path)
+            if not _divides(p.physics_dt_s, ts):
+                # e.g. 400 Hz control (2.5 ms) on a 1 ms physics step: use 0.5 ms
+                p = load_params(
+                    cfg.preset,
+                    path=cfg.sim_params_path,
+                    overrides={"physics_dt_s": _physics_dt_for(ts, p.physics_dt_s)},
+                )
+        except (SimParamsError, OSError, ValueError) as exc:
+            raise StartupError(f"simulator parameters: {exc}") from None
+        from autopilot.vehicle import Vehicle
+
+        self.sim = Simulation(p, seed=cfg.seed, noise=bool(self.store["SIM_NOISE"]))
+        self.vehicle = Vehicle(self.sim, self.store, cfg.home, notify=self.notify, ts_s=ts)
+        if self.vehicle.fc is None:
+            self.log(f"warning: controller unavailable: {self.vehicle.design_error}")
+
+    def _build_services(self) -> None:
+        r = self.router
+        self.commands = CommandService(r)
+        self.params = ParamService(r, self.store, on_error=self.log)
+        self.offboard = OffboardService(r, self.vehicle)
+        self.housekeeping = HousekeepingService(r, lambda: int(self.vehicle.time_s * 1e9))
+        self.telemetry = TelemetryService(
+            r, self.vehicle, self.store, self.commands, load=lambda: self.scheduler.load()
+        )
+        install_vehicle_commands(self.commands, self.vehicle)
+        r.services.extend([self.housekeeping, self.commands, self.params, self.offboard])
+        # -- missions engineer (issue 5): MissionService, navigator, more commands go here --
+        self.store.on_change("CTL_RATE_HZ", self._rate_changed)
+
+    def _build_scheduler(self) -> None:
+        from autopilot.scheduler import Scheduler
+
+        r = self.router
+        s = Scheduler(
+            self.sim.physics_dt_s,
+            self.cfg.speedup,
+            poll=lambda: r.poll(self.scheduler.time_s),
+            fds=r.fileno_list,
+        )
+        self.scheduler = s
+        self.control_task = s.every(
+            self.vehicle.ts_s, self.vehicle.control_step, "control", measure=True
+        )
+        s.every(SERVICES_PERIOD_S, r.tick, "services")
+        s.every(SLOW_PERIOD_S, self.vehicle.slow_step, "vehicle")
+        s.every(PREARM_PERIOD_S, self._prearm_announce, "prearm")
+        s.add_dynamic(lambda: self.telemetry._next_any, self.telemetry.tick, "telemetry")
+        self._prearm_last: tuple[str, ...] = ()
+
+    # -- events --------------------------------------------------------------------------------
+    def notify(self, severity: int, text: str) -> None:
+        """Tell every client (STATUSTEXT) and the console."""
+        t = self.vehicle.time_s if hasattr(self, "vehicle") else 0.0
+        self.log(f"[{t:9.3f}] {SEVERITY_NAMES[severity]:6s} {text}")
+        if self.router is not None:
+            self.router.statustext(severity, text)
+
+    def _prearm_announce(self, t_s: float) -> None:
+        why = tuple(self.vehicle.prearm_failures()) if not self.vehicle.armed else ()
+        if why != self._prearm_last and why:
+            self.notify(M.MAV_SEVERITY_WARNING, "prearm: " + "; ".join(why))
+        self._prearm_last = why
+
+    def _rate_changed(self, name: str, value: float) -> None:
+        ts = 1.0 / value
+        if not _divides(self.scheduler.base_dt_s, ts):
+            self.notify(
+                M.MAV_SEVERITY_NOTICE,
+                f"CTL_RATE_HZ {value:g} needs a finer physics step: applies after restart",
+            )
+            return
+        self.scheduler.set_period(self.control_task, ts)
+        self.vehicle.ts_s = ts
+        if self.vehicle.rebuild_controller():
+            self.notify(M.MAV_SEVERITY_INFO, f"control rate now {value:g} Hz")
+
+    def _clock_us(self) -> int:
+        return int((self._wall_epoch + time.perf_counter()) * 1e6)
+
+    # -- run -----------------------------------------------------------------------------------
+    def run(self) -> None:
+        cfg = self.cfg
+        speed = "max" if cfg.speedup is None else f"{cfg.speedup:g}x"
+        self.log(
+            f"trirotor-sitl sysid {cfg.effective_sysid}, {self.vehicle.controller_name} at "
+            f"{1 / self.vehicle.ts_s:g} Hz, physics {1 / self.sim.physics_dt_s:g} Hz, "
+            f"speed {speed}; links: " + ", ".join(lk.name for lk in self.links)
+        )
+        self.scheduler.run(until_s=cfg.duration_s)
+
+    def stop(self) -> None:
+        if hasattr(self, "scheduler"):
+            self.scheduler.stop()
+
+    def close(self) -> None:
+        """Flush parameters and the tlog, close links. Safe to call twice."""
+        if getattr(self, "params", None) is not None:
+            self.params.flush()
+            self.params = None
+        if self.tlog is not None:
+            self.tlog.close()
+        for lk in self.links:
+            try:
+                lk.close()
+            except OSError:
+                pass
+        self.links = []
+
+
+def _divides(dt_s: float, period_s: float) -> bool:
+    n = round(period_s / dt_s)
+    return n >= 1 and abs(n * dt_s - period_s) <= 1e-9 * period_s
+
+
+def _physics_dt_for(ts_s: float, dt_s: float) -> float:
+    """The largest physics step <= ``dt_s`` that divides the control period ``ts_s``."""
+    n = math.ceil(ts_s / dt_s - 1e-9)
+    while n < 10000:
+        if abs(ts_s / n * n - ts_s) < 1e-12:
+            return ts_s / n
+        n += 1
+    raise ValueError(f"no physics step divides {ts_s}")
+
+
+def main_loop(cfg: Config) -> int:
+    """Build, run until stopped, close. Returns the process exit code."""
+    import signal
+
+    try:
+        rt = Runtime(cfg)
+    except StartupError as exc:
+        print(f"trirotor-sitl: {exc}", file=sys.stderr)
+        return 2
+
+    def on_signal(signum, frame):
+        rt.stop()
+
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    try:
+        rt.run()
+    finally:
+        rt.close()
+    return 0
+
+
+__all__ = ["Path", "Runtime", "StartupError", "main_loop"]
