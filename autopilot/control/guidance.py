@@ -2,16 +2,18 @@
 
 Pure discrete-time code on top of the F-Hybrid attitude and altitude loops: numbers in, numbers
 out, no clock (``dt_s`` is an argument). One :class:`Guidance` object holds the few states the
-loops need (velocity integrator, shaped altitude and yaw references) and is stepped at the
-guidance rate by the scheduler.
+loops need (horizontal reference and integrator, shaped altitude and yaw references) and is
+stepped at the guidance rate by the scheduler.
 
 Structure (PX4's multicopter position controller, scaled to the slower F-Hybrid attitude loop):
 
-- Horizontal, world NED. Position error -> velocity command ``kp_pos * e`` limited by the
-  commanded speed and by the braking law ``sqrt(2 a_max d)`` (the vehicle can always stop at the
-  target); the command is slewed at ``xy_acc_m_s2``; a PI(D) velocity loop gives the
-  acceleration, limited so the tilt stays within ``tilt_max_rad``; the acceleration is rotated
-  into the heading frame and turned into roll/pitch for a thrust vector that keeps 1 g vertical:
+- Horizontal, world NED. A reference point moves toward the target (or at the commanded
+  velocity) with the speed limit, the acceleration limit ``xy_acc_m_s2`` and the braking law
+  ``sqrt(2 a_max d)``, so it stops exactly on the target; the vehicle tracks it with
+  acceleration feed-forward (the reference's own plus the nominal drag), PD on the position and
+  velocity errors and a bounded integral on the position error (wind). The acceleration is
+  limited so the tilt stays within ``tilt_max_rad``, rotated into the heading frame and turned
+  into roll/pitch for a thrust vector that keeps 1 g vertical:
   ``theta = -atan(a_fwd / g)``, ``phi = atan(a_right cos(theta) / g)`` (body FRD, Euler ZYX).
 - Vertical. The altitude loop itself is the F-Hybrid ``h`` channel inside FlightControl; guidance
   hands it a *shaped* altitude reference: a trajectory that moves toward the target altitude with
@@ -53,11 +55,15 @@ class GuidanceLimits:
     z_acc_m_s2: float = 2.0  # vertical acceleration of the shaped altitude reference
     tilt_max_rad: float = math.radians(25.0)  # [MPC_TILTMAX_AIR]
     yaw_rate_max_rad_s: float = math.radians(45.0)  # [MPC_YAWRAUTO_MAX]
-    xy_pos_p: float = 0.8  # 1/s, position error -> velocity
-    xy_vel_p: float = 1.4  # 1/s, velocity error -> acceleration
-    xy_vel_i: float = 0.3  # 1/s^2, integral of the velocity error (drag, wind)
-    xy_vel_d: float = 0.1  # s, damping on the velocity error rate
+    xy_ref_p: float = 1.0  # 1/s, the reference's approach rate in the last metre(s)
+    # Tracking of the reference. With the attitude loop's lag (double pole near 6 rad/s) the
+    # error dynamics s^2 + kv s + kp with kp = 1.5 1/s^2, kv = 2.5 1/s are well damped (zeta 1),
+    # tuned in the full simulation (F-Hybrid, estimator, drag): see docs/MISSIONS.md.
+    xy_pos_p: float = 1.5  # 1/s^2, position error -> acceleration
+    xy_vel_p: float = 2.5  # 1/s, velocity error -> acceleration
+    xy_vel_i: float = 0.2  # 1/s^3, integral of the position error while holding (wind)
     xy_int_max_m_s2: float = 2.0  # anti-windup bound of the integral term
+    xy_leash_m: float = 5.0  # largest lead of the reference over the vehicle
     # Nominal linear drag c_d / m (1/s): the simulator's ArduPilot-style drag g / v_term with
     # v_term = 15 m/s. Fed forward on the velocity setpoint so the integrator only has to learn
     # the residual (wind, model error) and does not wind up during every cruise.
@@ -137,9 +143,9 @@ class Guidance:
 
     def __init__(self, limits: GuidanceLimits | None = None) -> None:
         self.limits = limits or GuidanceLimits()
-        self._vel_int = np.zeros(2)
-        self._vel_sp = np.zeros(2)
-        self._prev_vel_err = np.zeros(2)
+        self._int = np.zeros(2)
+        self._p_ref = np.zeros(2)
+        self._v_ref = np.zeros(2)
         self._h_ref = 0.0
         self._vz_ref = 0.0
         self._yaw_ref = 0.0
@@ -151,9 +157,9 @@ class Guidance:
 
     def reset(self, state: NavState) -> None:
         """Start the references at the vehicle's current altitude, velocity and heading."""
-        self._vel_int[:] = 0.0
-        self._vel_sp[:] = state.velocity_ned_m_s[:2]
-        self._prev_vel_err[:] = 0.0
+        self._int[:] = 0.0
+        self._p_ref[:] = state.position_ned_m[:2]
+        self._v_ref[:] = state.velocity_ned_m_s[:2]
         self._h_ref = state.altitude_m
         self._vz_ref = -state.velocity_ned_m_s[2]
         self._yaw_ref = wrap_pi(state.euler_rad[2])
@@ -189,40 +195,57 @@ class Guidance:
         pos = np.array(state.position_ned_m[:2], dtype=float)
         vel = np.array(state.velocity_ned_m_s[:2], dtype=float)
         speed = min(target.speed_m_s or lim.xy_cruise_m_s, lim.xy_vel_max_m_s)
+        # 1. The reference: a point that moves toward the target at most ``speed``, changes its
+        #    velocity at most ``xy_acc_m_s2`` and brakes so that it stops on the target.
         if target.north_m is not None:
-            err = np.array([target.north_m, target.east_m], dtype=float) - pos
+            err = np.array([target.north_m, target.east_m], dtype=float) - self._p_ref
             dist = float(np.hypot(*err))
-            # Fly at most ``speed``, and never faster than lets us brake to a stop at the target.
-            v_mag = min(lim.xy_pos_p * dist, speed, math.sqrt(2.0 * 0.7 * lim.xy_acc_m_s2 * dist))
+            brake = math.sqrt(2.0 * lim.xy_acc_m_s2 * dist)
+            v_mag = min(speed, brake, lim.xy_ref_p * dist)
             v_cmd = err / dist * v_mag if dist > 1e-9 else np.zeros(2)
         else:
             v_cmd = np.array(target.velocity_ne_m_s, dtype=float)
             n = float(np.hypot(*v_cmd))
             if n > lim.xy_vel_max_m_s:
                 v_cmd *= lim.xy_vel_max_m_s / n
-        # Slew the velocity setpoint: the acceleration limit shapes every speed change.
-        dv = v_cmd - self._vel_sp
-        dv_max = lim.xy_acc_m_s2 * dt_s
+        dv = v_cmd - self._v_ref
         n = float(np.hypot(*dv))
+        dv_max = lim.xy_acc_m_s2 * dt_s
         if n > dv_max:
             dv *= dv_max / n
-        self._vel_sp += dv
-        v_err = self._vel_sp - vel
-        d_err = (v_err - self._prev_vel_err) / dt_s
-        self._prev_vel_err = v_err
-        acc_ff = dv / dt_s  # the setpoint's own acceleration, flown open loop
-        acc_ff = acc_ff + lim.drag_ff_1_s * self._vel_sp
-        acc = acc_ff + lim.xy_vel_p * v_err + lim.xy_vel_d * d_err + self._vel_int
+        self._v_ref += dv
+        a_ref = dv / dt_s
+        p_new = self._p_ref + self._v_ref * dt_s
+        if target.north_m is not None:
+            goal = np.array([target.north_m, target.east_m], dtype=float)
+            if float(np.dot(goal - p_new, goal - self._p_ref)) <= 0.0 or (
+                float(np.hypot(*(goal - p_new))) < 1e-3 and float(np.hypot(*self._v_ref)) < 0.05
+            ):
+                p_new, self._v_ref, a_ref = goal, np.zeros(2), np.zeros(2)  # arrived
+        # The leash: a vehicle that cannot follow (wind, saturation) holds the reference back.
+        lead = p_new - pos
+        n = float(np.hypot(*lead))
+        if n > lim.xy_leash_m:
+            p_new = pos + lead * (lim.xy_leash_m / n)
+        self._p_ref = p_new
+        # 2. Track it: acceleration feed-forward (the reference's own, plus nominal drag at the
+        #    reference speed), PD on the position and velocity errors, I on the position error.
+        e_p = self._p_ref - pos
+        e_v = self._v_ref - vel
+        acc = a_ref + lim.drag_ff_1_s * self._v_ref
+        acc = acc + lim.xy_pos_p * e_p + lim.xy_vel_p * e_v + self._int
         acc_max = lim.gravity_m_s2 * math.tan(lim.tilt_max_rad)
         n = float(np.hypot(*acc))
         if n > acc_max:
             acc *= acc_max / n
-        else:
-            # Integrate only while not saturated (anti-windup) and keep the term bounded.
-            self._vel_int += lim.xy_vel_i * v_err * dt_s
-            m = float(np.hypot(*self._vel_int))
+        elif float(np.hypot(*self._v_ref)) < 0.5:
+            # Integrate only while holding (a steady disturbance shows as a steady position
+            # error there; in transit the error is mostly lag and would wind the integrator
+            # up into an overshoot) and not saturated, bounded.
+            self._int += lim.xy_vel_i * e_p * dt_s
+            m = float(np.hypot(*self._int))
             if m > lim.xy_int_max_m_s2:
-                self._vel_int *= lim.xy_int_max_m_s2 / m
+                self._int *= lim.xy_int_max_m_s2 / m
         return acc
 
     def tilt_from_acceleration(self, acc_ne: np.ndarray, yaw_rad: float) -> tuple[float, float]:
