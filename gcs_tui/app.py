@@ -162,8 +162,9 @@ class GcsApp(App):
             on_done(result)
 
     def _txn_failed(self, label: str, exc: Exception, on_error: Callable | None) -> None:
-        self.log_line(3, f"{label}: {exc}")
-        self.notify(f"{label}: {exc}", severity="error", timeout=6)
+        text = str(exc) if str(exc).lower().startswith(label.lower()) else f"{label}: {exc}"
+        self.log_line(3, text)
+        self.notify(text, severity="error", timeout=6)
         if on_error is not None:
             on_error(exc)
 

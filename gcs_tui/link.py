@@ -295,6 +295,12 @@ class MavClient:
         v = self.store.view(self.clock())
         self.set_mode("LOITER" if v.autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA else "AUTO.LOITER")
 
+    def set_message_interval(self, msg_id: int, rate_hz: float) -> None:
+        """MAV_CMD_SET_MESSAGE_INTERVAL: stream ``msg_id`` at ``rate_hz`` (0 < rate <= 1000)."""
+        if not (math.isfinite(rate_hz) and 0.0 < rate_hz <= 1000.0):
+            raise TransactionError("message rate must lie in (0, 1000] Hz")
+        self._checked(cmd.MAV_CMD_SET_MESSAGE_INTERVAL, (float(msg_id), 1e6 / rate_hz))
+
     # -------------------------------------------------------------------------- parameters
     def request_params(self) -> None:
         """Ask for the whole list; PARAM_VALUEs fill the store as they arrive."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from textual.css.query import NoMatches
 from textual.screen import Screen
 from textual.widgets import Static
 
@@ -48,9 +49,12 @@ class GcsScreen(Screen):
     def tick(self, v: VehicleView, now_s: float) -> None:
         if not self.is_mounted:
             return
-        for banner in self.query(LinkBanner):
-            banner.show(v, self.gcs.link_error)
-        self.redraw(v, now_s)
+        try:
+            for banner in self.query(LinkBanner):
+                banner.show(v, self.gcs.link_error)
+            self.redraw(v, now_s)
+        except NoMatches:
+            return  # the screen's widgets are still being mounted (or torn down)
 
     def redraw(self, v: VehicleView, now_s: float) -> None:
         """Subclasses draw their widgets from ``v`` here."""

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from rich.table import Table
 from rich.text import Text
 from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Footer, RichLog, Static
 
+from gcs_tui.internals import summary_rows
 from gcs_tui.screens.base import GcsScreen, LinkBanner
-from gcs_tui.store import VehicleView, internals_group
+from gcs_tui.store import VehicleView
 from gcs_tui.widgets.panels import (
     AttitudePanel,
     HorizonView,
@@ -36,18 +38,27 @@ class InternalsSummary(Static):
         if not v.internals:
             self.update(Text("the vehicle sends no\nNAMED_VALUE_FLOAT yet", style="grey50"))
             return
-        groups: dict[str, list[tuple[str, float]]] = {}
-        for name, val in sorted(v.internals.items()):
-            groups.setdefault(internals_group(name), []).append((name, val))
-        t = Text()
-        for g, items in groups.items():
-            t.append(f"{g}", style="bold cyan")
-            for name, val in items:
-                short = name[len(g) :].lstrip("_./:") or name
-                t.append(f" {short}=", style="grey62")
-                t.append(f"{val:.3g}")
-            t.append("\n")
-        self.update(t)
+        tab = Table.grid(padding=(0, 1))
+        tab.add_column(style="bold cyan")
+        rows = summary_rows(v.internals)
+        width = max((len(vals) for _, vals in rows), default=0)
+        for _ in range(width):
+            tab.add_column(justify="right")
+        header_done = False
+        for title, vals in rows:
+            if not header_done and vals and vals[0][0] in ("G_R", "a1"):
+                heads = (SHORT_LABELS.get(lb, lb) for lb, _ in vals)
+                tab.add_row("", *(Text(h, style="grey62") for h in heads))
+                header_done = True
+            tab.add_row(SHORT_LABELS.get(title, title), *(_short(val) for _, val in vals))
+        self.update(tab)
+
+
+SHORT_LABELS = {"e_track": "err", "altitude": "alt"}
+
+
+def _short(val: float) -> str:
+    return f"{val:+.3f}" if abs(val) < 100 else f"{val:+.3g}"
 
 
 class DashboardScreen(GcsScreen):

@@ -9,19 +9,15 @@ from textual.binding import Binding, BindingType
 from textual.containers import VerticalScroll
 from textual.widgets import Footer, Static
 
+from gcs_tui.internals import plot_groups
 from gcs_tui.screens.base import GcsScreen, LinkBanner
-from gcs_tui.store import VehicleView, internals_group
+from gcs_tui.store import VehicleView
 from gcs_tui.widgets.panels import PlotView
 
 WINDOWS_S = (5.0, 10.0, 20.0, 30.0, 60.0, 120.0)
 
 
-def group_names(names: list[str]) -> dict[str, list[str]]:
-    """Series names by plot group, groups and members sorted."""
-    groups: dict[str, list[str]] = {}
-    for n in sorted(names):
-        groups.setdefault(internals_group(n), []).append(n)
-    return groups
+DEBUG_VECT_ID = 250
 
 
 class InternalsScreen(GcsScreen):
@@ -32,8 +28,8 @@ class InternalsScreen(GcsScreen):
         Binding("minus", "window(-1)", "shorter"),
     ]
     DEFAULT_CSS = """
-    InternalsScreen #groups { height: 1fr; }
-    InternalsScreen PlotView { height: 10; }
+    InternalsScreen #groups { height: 1fr; layout: grid; grid-size: 2; grid-rows: 9; }
+    InternalsScreen PlotView { height: 9; }
     InternalsScreen #hint { height: 1; color: $text-muted; padding: 0 1; }
     """
 
@@ -61,19 +57,28 @@ class InternalsScreen(GcsScreen):
         for p in self._plots.values():
             p.window_s = WINDOWS_S[self._window_i]
 
+    def on_screen_resume(self) -> None:
+        client = self.gcs.client
+        if client is not None and self.gcs.store.view(self.gcs.clock()).connected:
+            # the vehicle streams DEBUG_VECT slowly by default (5 Hz); ask for 20 Hz here
+            self.gcs.run_txn(
+                "DEBUG_VECT at 20 Hz",
+                lambda: client.set_message_interval(DEBUG_VECT_ID, 20.0),
+                quiet=True,
+            )
+
     def redraw(self, v: VehicleView, now_s: float) -> None:
         store = self.gcs.store
-        groups = group_names(store.internal_names())
         box = self.query_one("#groups")
-        for g, members in groups.items():
-            plot = self._plots.get(g)
-            if plot is None or [k for k, _ in plot.series] != members:
+        for grp in plot_groups(store.internal_names()):
+            plot = self._plots.get(grp.title)
+            if plot is None or tuple(plot.series) != grp.members:
                 if plot is not None:
                     plot.remove()
-                labels = [(m, m[len(g) :].lstrip("_./:") or m) for m in members]
-                plot = PlotView(g, labels, "", 0.01, WINDOWS_S[self._window_i])
-                self._plots[g] = plot
+                plot = PlotView(grp.title, list(grp.members), "", 0.01, WINDOWS_S[self._window_i])
+                self._plots[grp.title] = plot
                 box.mount(plot)
                 if self._empty.parent is not None:
                     self._empty.remove()
-            plot.feed(store.window(members, now_s - plot.window_s), now_s)
+            names = [k for k, _ in grp.members]
+            plot.feed(store.window(names, now_s - plot.window_s), now_s)

@@ -42,7 +42,7 @@ class MissionScreen(GcsScreen):
         Binding("s", "start", "start mission"),
     ]
     DEFAULT_CSS = """
-    MissionScreen #mstatus { height: 3; padding: 0 1; border: round $primary; }
+    MissionScreen #mstatus { height: 4; padding: 0 1; border: round $primary; }
     MissionScreen DataTable { height: 1fr; }
     """
 

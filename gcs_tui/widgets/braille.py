@@ -136,4 +136,4 @@ def _fmt(v: float, span: float) -> str:
         return f"{v:.1f}"
     if a >= 0.1 or a == 0:
         return f"{v:.2f}"
-    return f"{v:.1e}"
+    return f"{v:.0e}"  # at most 6 characters: the gutter is 7
