@@ -26,7 +26,7 @@ from autopilot import mission_items as mi
 from autopilot.control.guidance import GuidanceTarget, NavState, wrap_pi
 from autopilot.geo import Home
 from autopilot.mission_items import MissionItem, MissionStore
-from autopilot.parameters import ParamDef
+from autopilot.nav_params import NAV_PARAM_DEFS
 
 _FOREVER = math.inf
 
@@ -40,43 +40,6 @@ class NavMode(StrEnum):
     RTL = "AUTO.RTL"
     LAND = "AUTO.LAND"
     POSCTL = "POSCTL"
-
-
-def _p(name, default, lo, hi, units, desc, integer=False, choices=()):
-    return ParamDef(
-        name, float(default), float(lo), float(hi), units, desc, integer, "nav", choices
-    )
-
-
-#: Parameters the navigator and guidance read (registered in the vehicle's ParamStore).
-#: MIS_TAKEOFF_ALT is already in the core table; the rest are PX4's names and meanings.
-NAV_PARAM_DEFS: tuple[ParamDef, ...] = (
-    _p("RTL_RETURN_ALT", 30, 2, 300, "m", "RTL: climb to at least this altitude above home"),
-    _p("RTL_LAND_DELAY", 0, 0, 300, "s", "RTL: hover this long above home before landing"),
-    _p("NAV_ACC_RAD", 2.0, 0.3, 50, "m", "Waypoint acceptance radius (item param2 = 0)"),
-    _p("NAV_MC_ALT_RAD", 0.8, 0.1, 10, "m", "Waypoint altitude acceptance"),
-    _p("MPC_XY_CRUISE", 5, 0.5, 20, "m/s", "Horizontal speed in AUTO modes"),
-    _p("MPC_XY_VEL_MAX", 12, 0.5, 20, "m/s", "Largest horizontal speed (any mode)"),
-    _p("MPC_ACC_HOR", 2.5, 0.5, 10, "m/s^2", "Horizontal acceleration limit"),
-    _p("MPC_Z_V_AUTO_UP", 2.5, 0.3, 8, "m/s", "Climb speed in AUTO modes"),
-    _p("MPC_Z_V_AUTO_DN", 1.5, 0.3, 4, "m/s", "Descent speed in AUTO modes"),
-    _p("MPC_LAND_SPEED", 0.7, 0.2, 2, "m/s", "Final landing descent speed"),
-    _p("MPC_LAND_ALT1", 5, 0.5, 50, "m", "Below this altitude descend at MPC_LAND_SPEED"),
-    _p("MPC_TILTMAX_AIR", 25, 5, 45, "deg", "Largest tilt guidance commands"),
-    _p("MPC_YAWRAUTO_MAX", 45, 5, 360, "deg/s", "Yaw rate in AUTO modes"),
-    _p("MPC_VEL_MANUAL", 5, 0.5, 20, "m/s", "POSCTL: full-stick horizontal speed"),
-    _p("MPC_MAN_Y_MAX", 90, 10, 360, "deg/s", "POSCTL: full-stick yaw rate"),
-    _p(
-        "COM_LOW_BAT_ACT",
-        1,
-        0,
-        1,
-        "",
-        "Battery failsafe",
-        True,
-        ((0, "warn only"), (1, "RTL at low, land at critical")),
-    ),
-)
 
 
 @dataclass(frozen=True)

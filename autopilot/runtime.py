@@ -58,6 +58,11 @@ class Runtime:
     def _build(self) -> None:
         cfg = self.cfg
         self.store = ParamStore()
+        # The navigator's parameters (RTL_*, NAV_*, MPC_* ...) exist before a params file or
+        # the config's [params] are applied, so they persist like every other parameter.
+        from autopilot.nav_params import register_params
+
+        register_params(self.store)
         for name, value in cfg.initial_params:
             reason = self.store.check(name, value)
             if reason is not None:
@@ -138,6 +143,10 @@ class Runtime:
         install_vehicle_commands(self.commands, self.vehicle)
         r.services.extend([self.housekeeping, self.commands, self.params, self.offboard])
         # -- missions engineer (issue 5): MissionService, navigator, more commands go here --
+        from autopilot.mavlink.nav_commands import install as install_missions
+
+        # Mission protocol timeouts and GCS link loss run on the wall clock (the peers do).
+        self.navigator = install_missions(self.vehicle, r, self.commands, time.perf_counter)
         self.store.on_change("CTL_RATE_HZ", self._rate_changed)
 
     def _build_scheduler(self) -> None:

@@ -1,0 +1,218 @@
+"""MAVLink glue of the missions package: mission service, navigation commands, standard modes.
+
+:func:`install` hooks everything into a running vehicle and router:
+
+- ``MissionService``: the mission protocol (``mission.py``) as a router service, sending
+  MISSION_CURRENT / MISSION_ITEM_REACHED as the navigator flies.
+- Commands (COMMAND_LONG and COMMAND_INT), answered with PX4's results:
+  NAV_TAKEOFF (p7 = altitude AMSL, NaN = MIS_TAKEOFF_ALT), NAV_LAND, NAV_RETURN_TO_LAUNCH,
+  DO_REPOSITION (p1 speed, p4 yaw deg, lat/lon/alt; NaN = keep), DO_CHANGE_SPEED (p2 m/s),
+  MISSION_START (p1 first item), DO_SET_MISSION_CURRENT (p1 seq), DO_PAUSE_CONTINUE
+  (p1 0 = hold, 1 = continue the mission).
+- ``StandardModesService`` (AVAILABLE_MODES, CURRENT_MODE, DO_SET_STANDARD_MODE).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+from autopilot import mission_items as mi
+from autopilot.mavlink import modes as md
+from autopilot.mavlink.codec import M
+from autopilot.mavlink.commands import ACCEPTED, DENIED, FAILED, Command, Result
+from autopilot.mavlink.mission import MissionProtocol
+from autopilot.mavlink.standard_modes import StandardModesService
+from autopilot.mission_items import MissionStore
+from autopilot.navigation import ON_GROUND, VehicleNavigator
+
+_AMSL_FRAMES = {M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT}
+
+
+class MissionService:
+    """:class:`MissionProtocol` behind the router's service shape.
+
+    ``clock()`` gives the time its retries and timeouts run on. The runtime passes the wall
+    clock: the peers' own protocol timers run on the wall clock whatever the simulation
+    speed-up, and at ``--speedup max`` simulated seconds pass in milliseconds.
+    """
+
+    def __init__(self, router: Any, protocol: MissionProtocol, clock: Callable[[], float]):
+        self.router = router
+        self.protocol = protocol
+        self.clock = clock
+
+    def handle(self, msg: Any, peer: Any) -> bool:
+        out = self.protocol.handle(msg, peer, self.clock())
+        if out is None:
+            return False
+        self._send(out)
+        return True
+
+    def tick(self, now_s: float) -> None:
+        self._send(self.protocol.tick(self.clock()))
+
+    def _send(self, out: list) -> None:
+        for msg, peer in out:
+            self.router.send(msg, peer)
+
+
+class GcsLinkWatch:
+    """When (on ``clock``) the router last heard a ground-station HEARTBEAT.
+
+    The router records GCS heartbeats on the simulated clock; link loss is a wall-clock
+    matter (a ground station beats once a wall second), so this service notes the wall time
+    at which the router's record changed. Resolution: one services tick (10 ms simulated).
+    """
+
+    def __init__(self, router: Any, clock: Callable[[], float]) -> None:
+        self.router = router
+        self.clock = clock
+        self._seen = router.last_gcs_heartbeat_s
+        self.last_heard_s = -math.inf
+
+    def handle(self, msg: Any, peer: Any) -> bool:
+        return False
+
+    def tick(self, now_s: float) -> None:
+        seen = self.router.last_gcs_heartbeat_s
+        if seen != self._seen:
+            self._seen = seen
+            self.last_heard_s = self.clock()
+
+    def link_clock(self) -> tuple[float, float]:
+        return self.clock(), self.last_heard_s
+
+
+def _result(res: Any) -> Result:
+    """A vehicle Result (result, text) as a command Result."""
+    return Result(int(res.result), text=res.text)
+
+
+class NavCommands:
+    """Handlers for the navigation commands (registered by :func:`install`)."""
+
+    def __init__(self, vehicle: Any, navigator: VehicleNavigator, protocol: MissionProtocol):
+        self.vehicle = vehicle
+        self.navigator = navigator
+        self.protocol = protocol
+
+    def register(self, commands: Any) -> None:
+        commands.register(M.MAV_CMD_NAV_TAKEOFF, self.takeoff)
+        commands.register(M.MAV_CMD_NAV_LAND, self.land)
+        commands.register(M.MAV_CMD_NAV_RETURN_TO_LAUNCH, self.rtl)
+        commands.register(M.MAV_CMD_DO_REPOSITION, self.reposition)
+        commands.register(M.MAV_CMD_DO_CHANGE_SPEED, self.change_speed)
+        commands.register(M.MAV_CMD_MISSION_START, self.mission_start)
+        commands.register(M.MAV_CMD_DO_SET_MISSION_CURRENT, self.set_mission_current)
+        commands.register(M.MAV_CMD_DO_PAUSE_CONTINUE, self.pause_continue)
+
+    # ------------------------------------------------------------------------------------------
+    def takeoff(self, cmd: Command, peer: Any) -> Result:
+        v = self.vehicle
+        if not v.armed:
+            return Result(DENIED, text="takeoff refused: arm first")
+        alt = None
+        if cmd.given(7):
+            # PX4 reads NAV_TAKEOFF param7 as AMSL (COMMAND_INT: per its frame).
+            amsl = cmd.frame is None or cmd.frame in _AMSL_FRAMES
+            alt = cmd.p(7) - v.home.alt_amsl_m if amsl else cmd.p(7)
+            if not 1.0 <= alt <= 1000.0:
+                return Result(DENIED, text=f"takeoff refused: altitude {alt:.1f} m above home")
+        return _result(self.navigator.takeoff(v, alt))
+
+    def land(self, cmd: Command, peer: Any) -> Result:
+        return _result(self.vehicle.set_mode(md.AUTO_LAND))
+
+    def rtl(self, cmd: Command, peer: Any) -> Result:
+        return _result(self.vehicle.set_mode(md.AUTO_RTL))
+
+    def reposition(self, cmd: Command, peer: Any) -> Result:
+        v = self.vehicle
+        if not v.armed or v.landed_state == ON_GROUND:
+            return Result(DENIED, text="reposition refused: take off first")
+        if cmd.is_int:
+            lat = cmd.x * 1e-7 if cmd.x != 0 or cmd.y != 0 else math.nan
+            lon = cmd.y * 1e-7 if cmd.x != 0 or cmd.y != 0 else math.nan
+            amsl = cmd.frame in _AMSL_FRAMES
+        else:
+            lat, lon, amsl = cmd.p(5), cmd.p(6), True
+        if math.isfinite(lat) != math.isfinite(lon):
+            return Result(DENIED, text="reposition refused: give both latitude and longitude")
+        if math.isfinite(lat) and not (abs(lat) <= 90.0 and abs(lon) <= 180.0):
+            return Result(DENIED, text="reposition refused: coordinates out of range")
+        alt = cmd.p(7)
+        if math.isfinite(alt):
+            rel = alt - v.home.alt_amsl_m if amsl else alt
+            if not 1.0 <= rel <= 1000.0:
+                return Result(DENIED, text=f"reposition refused: altitude {rel:.1f} m above home")
+        for i in (1, 4):
+            if math.isinf(cmd.p(i)):
+                return Result(DENIED, text=f"reposition refused: param{i} is infinite")
+        return _result(
+            self.navigator.reposition(
+                v,
+                lat_deg=lat,
+                lon_deg=lon,
+                alt_m=alt,
+                amsl=amsl,
+                yaw_deg=cmd.p(4),
+                speed_m_s=cmd.p(1),
+            )
+        )
+
+    def change_speed(self, cmd: Command, peer: Any) -> Result:
+        speed = cmd.p(2)
+        if not self.navigator.nav.change_speed(speed):
+            return Result(DENIED, text=f"change speed refused: {speed:g} m/s")
+        return Result(ACCEPTED)
+
+    def mission_start(self, cmd: Command, peer: Any) -> Result:
+        store: MissionStore = self.navigator.mission
+        if not store.items:
+            return Result(DENIED, text="mission start refused: no mission uploaded")
+        if cmd.given(1) and cmd.p(1) > 0:
+            first = cmd.p(1)
+            if not (first.is_integer() and store.set_current(int(first))):
+                return Result(DENIED, text=f"mission start refused: no item {first:g}")
+        if store.state == mi.STATE_COMPLETE:
+            store.current = 0
+            store.state = mi.STATE_NOT_STARTED
+        return _result(self.vehicle.set_mode(md.AUTO_MISSION))
+
+    def set_mission_current(self, cmd: Command, peer: Any) -> Result:
+        seq = cmd.p(1)
+        n = len(self.navigator.mission.items)
+        if not (math.isfinite(seq) and seq.is_integer() and 0 <= seq < n):
+            return Result(DENIED, text=f"no mission item {seq:g} (mission has {n})")
+        # The mission service sees the change on its next tick and sends MISSION_CURRENT.
+        self.navigator.mission.set_current(int(seq))
+        return Result(ACCEPTED)
+
+    def pause_continue(self, cmd: Command, peer: Any) -> Result:
+        if cmd.p(1) == 0:
+            return _result(self.vehicle.set_mode(md.AUTO_LOITER))
+        if cmd.p(1) == 1:
+            if self.vehicle.mode.name == "AUTO.MISSION":
+                return Result(ACCEPTED)
+            return _result(self.vehicle.set_mode(md.AUTO_MISSION))
+        return Result(FAILED, text="DO_PAUSE_CONTINUE param1 must be 0 or 1")
+
+
+def install(vehicle: Any, router: Any, commands: Any, clock: Callable[[], float]) -> Any:
+    """Give ``vehicle`` its navigator and hook missions, navigation commands, standard modes and
+    the GCS link watch into the router. ``clock()``: the wall clock in seconds (protocol
+    timeouts and GCS link loss). Returns the :class:`VehicleNavigator`."""
+    store = MissionStore()
+    protocol = MissionProtocol(store, router.sysid, router.compid, statustext=vehicle.notify)
+    service = MissionService(router, protocol, clock)
+    watch = GcsLinkWatch(router, clock)
+    navigator = VehicleNavigator(
+        store, vehicle.store, vehicle.home, vehicle.notify, watch.link_clock
+    )
+    vehicle.navigator = navigator
+    NavCommands(vehicle, navigator, protocol).register(commands)
+    modes = StandardModesService(router, commands, lambda: vehicle.mode, vehicle.set_mode)
+    router.services.extend([service, modes, watch])
+    return navigator
