@@ -100,9 +100,13 @@ class ControlDesign:
     mass_kg: float
     inertia_kg_m2: tuple[float, float, float]
     tau_m_s: float
+    """Actuator lag of roll, pitch and altitude: the rotor-speed (motor + ESC) time constant."""
     poles_rad_s: tuple[float, float, float, float]
     observer_rad_s: float | None
     model: Model = "zoh"
+    tau_yaw_s: float | None = None
+    """Actuator lag of the yaw channel: yaw torque comes from the tail tilt, so the servo time
+    constant; None = tau_m_s (CONTROL_SPEC's single tau)."""
     gravity_m_s2: float = 9.80665
     # MIT rule (F-Hybrid)
     adapt_gain: float = 1.0
@@ -150,11 +154,12 @@ class ControlDesign:
             1.0 / self.inertia_kg_m2[2],
             1.0 / self.mass_kg,
         )
+        if self.tau_yaw_s is not None:
+            _finite_positive("tau_yaw_s", self.tau_yaw_s)
+        taus = (self.tau_m_s, self.tau_m_s, self.tau_yaw, self.tau_m_s)
         chans = tuple(
-            design_channel(
-                n, k, self.tau_m_s, self.ts_s, self.poles_rad_s, self.observer_rad_s, self.model
-            )
-            for n, k in zip(CHANNELS, gains, strict=True)
+            design_channel(n, k, tau, self.ts_s, self.poles_rad_s, self.observer_rad_s, self.model)
+            for n, k, tau in zip(CHANNELS, gains, taus, strict=True)
         )
         for ch in chans:
             rmax = float(np.max(np.abs(ch.poles())))
@@ -163,6 +168,11 @@ class ControlDesign:
                     f"{ch.name}: designed poles reach |z| = {rmax:.3f} >= stability radius {radius}"
                 )
         object.__setattr__(self, "channels", chans)
+
+    @property
+    def tau_yaw(self) -> float:
+        """The yaw channel's actuator lag in force [s]."""
+        return self.tau_m_s if self.tau_yaw_s is None else float(self.tau_yaw_s)
 
     @property
     def radius(self) -> float:
@@ -201,7 +211,10 @@ class ControlDesign:
 
     @classmethod
     def from_sim_params(cls, p, ts_s: float = 0.01, **kw) -> ControlDesign:
-        """Design from a ``simulator.SimParams``-like object (nominal knowledge only)."""
+        """Design from a ``simulator.SimParams``-like object (nominal knowledge only).
+
+        The yaw channel's lag is the tail servo's time constant (see ``tau_yaw_s``)."""
+        kw.setdefault("tau_yaw_s", p.servo_tau_s)
         return cls.from_vehicle(
             mass_kg=p.mass_kg,
             inertia_kg_m2=tuple(p.inertia_kg_m2),

@@ -4,6 +4,12 @@ The runtime calls :meth:`FlightControl.step` once per ``design.ts_s`` (100 Hz by
 runs the chosen four-channel controller (``fhybrid`` or ``arst``), adds the tilt-compensated
 hover thrust to the altitude channel and allocates the result to rotor speeds and the tail
 angle. It holds no clock: time advances one sample per call.
+
+Decoupling (on by default): the per-axis design model is a decoupled double integrator, so the
+rigid body's cross terms are cancelled by feedforward, ``tau = u + w x (I w) + w x h_rotors``
+with ``h_rotors = sum Jr w_i d_i n_i`` from the last rotor and tail commands (the standard
+inner-loop decoupling of multirotor attitude control). Without it the gyroscopic torque of
+the roll recovery pitches the craft (measured in docs/CONTROL.md).
 """
 
 from __future__ import annotations
@@ -13,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from autopilot.control.allocation import Geometry, allocate_kernel
+from autopilot.control.allocation import SPIN, Geometry, allocate_kernel
 from autopilot.control.controllers import make_controller
 from autopilot.control.design import ControlDesign
 
@@ -57,7 +63,8 @@ class Actuation:
     alpha_rad: float
     """Tail tilt command [rad]."""
     torque_nm: np.ndarray
-    """Body moments (L, M, N) asked by the controller [N m] (before saturation)."""
+    """Body moments (L, M, N) asked [N m]: controller output plus the decoupling
+    feedforward, before saturation."""
     thrust_n: float
     """Total thrust asked [N, up-positive] (before saturation)."""
     saturated: bool
@@ -66,15 +73,39 @@ class Actuation:
 class FlightControl:
     """Attitude + altitude control and allocation, stepped once per ``design.ts_s``."""
 
-    def __init__(self, design: ControlDesign, geometry: Geometry, controller: str = "fhybrid"):
+    def __init__(
+        self,
+        design: ControlDesign,
+        geometry: Geometry,
+        controller: str = "fhybrid",
+        decouple: bool = True,
+        servo_split: bool = False,
+    ):
         self.design = design
         self.geometry = geometry
+        self.decouple = bool(decouple)
+        self._inertia = tuple(float(v) for v in design.inertia_kg_m2)
+        self._jr = geometry.rotor_inertia_kg_m2
+        self._torque = np.zeros(3)
         self.controller = make_controller(controller, design)
         self._g = geometry.packed()
         self._y = np.zeros(4)
         self._uc = np.zeros(4)
         self._out = np.empty(9)
         self._hover_n = design.mass_kg * design.gravity_m_s2
+        allocate_kernel(self._hover_n, 0.0, 0.0, 0.0, self._g, 0.0, 0.0, self._out)
+        self._w_last = self._out[:3].copy()
+        self._alpha_last = float(self._out[3])
+        # Tail servo model (first order): its angle at the start of each sample, and the
+        # weight of that angle in the mean over the sample.
+        tau_s = geometry.servo_tau_s
+        ts = design.ts_s
+        self._servo_decay = math.exp(-ts / tau_s) if tau_s > 0.0 else 0.0
+        lag = tau_s / ts * (1.0 - self._servo_decay) if tau_s > 0.0 else 0.0
+        # Splitting the thrust for the lagging servo's mean angle is an option: measured worse
+        # than the plain split on the paper scenario (docs/CONTROL.md).
+        self._lag_frac = lag if servo_split else 0.0
+        self._alpha_now = self._alpha_last
         self._started = False
         self._alt_sp: float | None = None
         self._psi_sp = 0.0
@@ -86,12 +117,31 @@ class FlightControl:
     def name(self) -> str:
         return self.controller.name
 
-    def reset(self, meas: Measurement) -> None:
-        """Start from ``meas`` at rest: targets = current attitude and height."""
+    def reset(
+        self, meas: Measurement, sp: Setpoint | None = None, alpha_rad: float | None = None
+    ) -> None:
+        """Start from ``meas`` at rest. The reference histories hold ``sp`` (attitude and
+        altitude targets) if given, else the current attitude and height. ``alpha_rad``: the
+        tail's angle now, if known (default: the hover trim)."""
+        if alpha_rad is not None:
+            if not math.isfinite(alpha_rad):
+                raise ValueError(f"alpha_rad not finite: {alpha_rad}")
+            self._alpha_now = float(alpha_rad)
         y = self._measure(meas)
-        self.controller.reset(y, uc0=y)
-        self._alt_sp = float(y[3])
-        self._psi_sp = float(y[2])
+        uc0 = y.copy()
+        if sp is not None:
+            e = np.asarray(sp.euler_rad, dtype=float)
+            if e.shape != (3,) or not np.all(np.isfinite(e)):
+                raise ValueError(f"Setpoint.euler_rad must be 3 finite values, got {sp.euler_rad}")
+            uc0[:3] = e
+            if sp.altitude_m is not None:
+                if not math.isfinite(sp.altitude_m):
+                    raise ValueError(f"Setpoint.altitude_m not finite: {sp.altitude_m}")
+                uc0[3] = sp.altitude_m
+        uc0[2] = y[2] + math.remainder(uc0[2] - y[2], 2 * math.pi)  # yaw the short way
+        self.controller.reset(y, uc0=uc0)
+        self._alt_sp = float(uc0[3])
+        self._psi_sp = math.remainder(float(uc0[2]), 2 * math.pi)
         self._started = True
         self._bypass = False
 
@@ -141,8 +191,28 @@ class FlightControl:
         else:
             tilt = max(math.cos(y[0]) * math.cos(y[1]), MIN_TILT_COS)
             col = self._hover_n / tilt + u[3]
+        tq = self._torque
+        tq[0] = u[0]
+        tq[1] = u[1]
+        tq[2] = u[2]
+        if self.decouple:
+            self._feedforward(meas.omega_body_rad_s, tq)
         out = self._out
-        allocate_kernel(col, u[0], u[1], u[2], self._g, out)
+        allocate_kernel(col, tq[0], tq[1], tq[2], self._g, self._alpha_now, self._lag_frac, out)
+        if self.decouple and self._jr > 0.0:
+            # Tilting the tail turns rotor 3's angular momentum: a torque -Jr w3 d3 alpha_dot
+            # (cos a, sin a) on pitch and yaw. Cancel its mean over the coming sample, from the
+            # servo model's motion under this command, and allocate again.
+            a_cmd = out[3]
+            a_end = a_cmd + (self._alpha_now - a_cmd) * self._servo_decay
+            a_mid = 0.5 * (a_end + self._alpha_now)
+            kick = self._jr * out[2] * SPIN[2] * (a_end - self._alpha_now) / self.design.ts_s
+            tq[1] += kick * math.cos(a_mid)
+            tq[2] += kick * math.sin(a_mid)
+            allocate_kernel(col, tq[0], tq[1], tq[2], self._g, self._alpha_now, self._lag_frac, out)
+        self._w_last[:] = out[:3]
+        self._alpha_last = out[3]
+        self._alpha_now = out[3] + (self._alpha_now - out[3]) * self._servo_decay
         sat = out[4] > 0.5
         self.steps += 1
         if sat:
@@ -150,10 +220,31 @@ class FlightControl:
         return Actuation(
             w_ref_rad_s=out[:3].copy(),
             alpha_rad=float(out[3]),
-            torque_nm=u[:3].copy(),
+            torque_nm=tq.copy(),
             thrust_n=float(col),
             saturated=bool(sat),
         )
+
+    def _feedforward(self, omega, tq: np.ndarray) -> None:
+        """Add ``w x (I w) + w x h_rotors`` (body FRD) to ``tq``."""
+        p = float(omega[0])
+        q = float(omega[1])
+        r = float(omega[2])
+        if not (math.isfinite(p) and math.isfinite(q) and math.isfinite(r)):
+            raise ValueError(f"measurement not finite: omega={list(omega)}")
+        ix, iy, iz = self._inertia
+        tq[0] += (iz - iy) * q * r
+        tq[1] += (ix - iz) * r * p
+        tq[2] += (iy - ix) * p * q
+        if self._jr > 0.0:
+            w = self._w_last
+            sa = math.sin(self._alpha_last)
+            ca = math.cos(self._alpha_last)
+            hy = self._jr * w[2] * SPIN[2] * sa
+            hz = -self._jr * (SPIN[0] * w[0] + SPIN[1] * w[1] + SPIN[2] * w[2] * ca)
+            tq[0] += q * hz - r * hy
+            tq[1] += -p * hz
+            tq[2] += p * hy
 
     def internals(self) -> dict[str, float]:
         """Controller internals plus targets and saturation counters."""

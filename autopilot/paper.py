@@ -1,0 +1,724 @@
+"""trirotor-paper: reproduce the paper's Section 4 with F-Hybrid beside the adaptive RST.
+
+Each scenario runs both controllers on the full nonlinear simulator (simulator.Simulation) and
+writes, under ``--out DIR``:
+
+* ``<scenario>/fig09_commands.png`` ... ``fig13_velocity.png``: the paper's Figs 9-13
+  (control commands; height and vertical speed; Euler angles; body rates; translational
+  velocities), F-Hybrid and adaptive RST on the same axes; ``fig_internals.png``: F-Hybrid's
+  adaptive parameters and fuzzy gains over time, and the ARST's estimates.
+* ``<scenario>/<controller>.csv``: the time series (dense, every ``RECORD_DT_S``).
+* ``metrics.json``, ``metrics.csv``, ``metrics.md``: one record per (scenario, controller,
+  signal); see :func:`signal_metrics` for the definitions.
+
+The controller samples the plant every ``ts_s`` (0.2 s in the paper scenario); metrics are
+computed on the dense plant output. The controllers are designed from the *nominal* preset;
+scenario ``overrides`` change only the simulated vehicle.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from autopilot.control import ControlDesign, FlightControl, Geometry, Measurement, Setpoint
+
+RECORD_DT_S = 0.005
+"""Dense recording step [s] (a multiple of every preset's physics step)."""
+CONTROLLERS = ("fhybrid", "arst")
+LABELS = {"fhybrid": "F-Hybrid", "arst": "adaptive RST"}
+SIGNALS = ("phi", "theta", "psi", "h", "U")
+UNITS = {"phi": "deg", "theta": "deg", "psi": "deg", "h": "m", "U": "m/s"}
+CLAIM = {"settling_s": 1.5, "overshoot_pct": 1.0, "e_ss": 0.01}
+"""The paper's claim for F-Hybrid attitude (Section 4): 2 % settling <= 1.5 s, no overshoot
+(we allow 1 %), zero steady-state error (we allow 0.01 deg)."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One reproduction run. Angles in degrees here (the user edge), radians inside."""
+
+    name: str
+    description: str
+    preset: str = "paper"
+    ts_s: float = 0.2
+    duration_s: float = 5.0
+    euler0_deg: tuple[float, float, float] = (2.5, -2.0, 4.7)
+    velocity_body0_m_s: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    altitude0_m: float = 10.0
+    overrides: dict = field(default_factory=dict)
+    """Changes to the simulated vehicle only (the design keeps the nominal preset)."""
+    disturbance: tuple[float, tuple[float, float, float]] | None = None
+    """(time [s], body torque [N m]) switched on as a step."""
+    roll_step: tuple[float, float] | None = None
+    """(time [s], roll target [deg]) from that time on."""
+    measurement: str = "truth"
+    """"truth": exact state (noise-free sensors, ideal estimator); "estimator": noisy sensors
+    through autopilot.estimator."""
+    seed: int = 0
+
+
+def _robust_overrides() -> dict:
+    from simulator import load_params
+
+    p = load_params("paper")
+    ix, iy, iz = p.inertia_kg_m2
+    return {
+        "inertia_kg_m2": [ix * 1.3, iy * 0.7, iz * 1.3],
+        "mass_kg": p.mass_kg * 1.2,
+        # doubling the rotor inertia doubles the rotor-speed lag: tau_m 0.027 -> 0.054 s
+        "motor.rotor_inertia_kg_m2": p.motor.rotor_inertia_kg_m2 * 2.0,
+    }
+
+
+SCENARIOS: dict[str, Callable[[], Scenario]] = {
+    "paper": lambda: Scenario(
+        "paper",
+        "Section 4: Ts 0.2 s, 5 s, phi 2.5, theta -2, psi 4.7 deg, U = 1 m/s, Table 5",
+    ),
+    "realistic": lambda: Scenario(
+        "realistic",
+        "realistic preset (0.9 kg, real inertia), 100 Hz control, noisy sensors + estimator",
+        preset="realistic",
+        ts_s=0.01,
+        measurement="estimator",
+    ),
+    "robust": lambda: Scenario(
+        "robust",
+        "paper scenario with Ix +30 %, Iy -30 %, Iz +30 %, tau_m x2, mass +20 %, "
+        "0.02 N m step torque on every axis at 2.5 s",
+        overrides=_robust_overrides(),
+        disturbance=(2.5, (0.02, 0.02, 0.02)),
+    ),
+    "tracking": lambda: Scenario(
+        "tracking",
+        "paper vehicle at Ts 0.2 s, level start, 5 deg roll step at 1 s (exercises T)",
+        euler0_deg=(0.0, 0.0, 0.0),
+        velocity_body0_m_s=(0.0, 0.0, 0.0),
+        roll_step=(1.0, 5.0),
+    ),
+}
+
+
+@dataclass
+class Run:
+    """Time series of one (scenario, controller) run; angles in degrees, rates in deg/s."""
+
+    scenario: Scenario
+    controller: str
+    t: np.ndarray
+    data: dict[str, np.ndarray]
+    control_t: np.ndarray
+    control: dict[str, np.ndarray]
+    internals_t: np.ndarray
+    internals: dict[str, np.ndarray]
+    saturated_pct: float
+    wall_s: float
+
+
+def simulate(sc: Scenario, controller: str, progress: Callable[[float], None] | None = None) -> Run:
+    """Run one scenario with one controller on the nonlinear simulator."""
+    from autopilot.estimator import Estimator
+    from simulator import Simulation, load_params
+
+    t_wall = time.perf_counter()
+    nominal = load_params(sc.preset)
+    plant = load_params(sc.preset, overrides=sc.overrides) if sc.overrides else nominal
+    design = ControlDesign.from_sim_params(nominal, ts_s=sc.ts_s)
+    fc = FlightControl(design, Geometry.from_sim_params(nominal), controller=controller)
+    noise = sc.measurement == "estimator"
+    sim = Simulation(plant, seed=sc.seed, noise=noise)
+    e0 = tuple(math.radians(v) for v in sc.euler0_deg)
+    sim.reset(
+        position_ned_m=(0.0, 0.0, -sc.altitude0_m),
+        velocity_body_m_s=sc.velocity_body0_m_s,
+        euler_rad=e0,
+        on_ground=False,
+        motors_at_hover=True,
+    )
+    est = Estimator(gravity_m_s2=plant.gravity_m_s2) if noise else None
+
+    def measure() -> Measurement:
+        if est is None:
+            tr = sim.truth()
+            return Measurement(
+                tr.euler_rad, tr.omega_body_rad_s, tr.altitude_m, -tr.velocity_ned_m_s[2]
+            )
+        e = est.estimate(sim.sensors().gyro_rad_s)
+        return Measurement(
+            e.euler_rad, e.omega_body_rad_s, -e.position_ned_m[2], -e.velocity_ned_m_s[2]
+        )
+
+    if est is not None:
+        # align on the first sample, then run the filter for a second at rest-in-hover would
+        # disturb the scenario; one update aligns attitude and position exactly enough.
+        est.update(sim.sensors(), RECORD_DT_S)
+
+    n_ctrl = round(sc.duration_s / sc.ts_s)
+    n_sub = round(sc.ts_s / RECORD_DT_S)
+    if abs(n_sub * RECORD_DT_S - sc.ts_s) > 1e-12 or n_sub < 1:
+        raise ValueError(f"ts_s = {sc.ts_s} must be a multiple of {RECORD_DT_S} s")
+    sp0 = Setpoint((0.0, 0.0, 0.0), altitude_m=sc.altitude0_m)
+    fc.reset(measure(), sp=sp0)
+    cols = (
+        "phi",
+        "theta",
+        "psi",
+        "p",
+        "q",
+        "r",
+        "h",
+        "climb",
+        "U",
+        "V",
+        "W",
+        "w1",
+        "w2",
+        "w3",
+        "alpha",
+    )
+    rows: list[list[float]] = []
+    ctl_t, ctl_rows, int_rows = [], [], []
+    disturbed = False
+
+    def record() -> None:
+        tr = sim.truth()
+        e = np.degrees(tr.euler_rad)
+        om = np.degrees(tr.omega_body_rad_s)
+        v = tr.velocity_body_m_s
+        w = tr.rotor_speed_rad_s
+        rows.append(
+            [
+                tr.time_s,
+                *e,
+                *om,
+                tr.altitude_m,
+                -tr.velocity_ned_m_s[2],
+                *v,
+                *w,
+                math.degrees(tr.alpha_rad),
+            ]
+        )
+
+    record()
+    for k in range(n_ctrl):
+        t_k = k * sc.ts_s
+        roll_sp = 0.0
+        if sc.roll_step is not None and t_k >= sc.roll_step[0] - 1e-9:
+            roll_sp = math.radians(sc.roll_step[1])
+        sp = Setpoint((roll_sp, 0.0, 0.0), altitude_m=sc.altitude0_m)
+        act = fc.step(measure(), sp)
+        ctl_t.append(t_k)
+        ctl_rows.append([act.thrust_n, *act.torque_nm, act.alpha_rad, float(act.saturated)])
+        int_rows.append(fc.internals())
+        for _ in range(n_sub):
+            if (
+                sc.disturbance is not None
+                and not disturbed
+                and sim.time_s >= sc.disturbance[0] - 1e-9
+            ):
+                sim.set_disturbance_torque(sc.disturbance[1])
+                disturbed = True
+            sim.step(act.w_ref_rad_s, act.alpha_rad, RECORD_DT_S)
+            if est is not None:
+                est.update(sim.sensors(), RECORD_DT_S)
+            record()
+        if progress is not None:
+            progress((k + 1) / n_ctrl)
+    arr = np.array(rows)
+    data = {c: arr[:, i + 1] for i, c in enumerate(cols)}
+    carr = np.array(ctl_rows)
+    control = {c: carr[:, i] for i, c in enumerate(("Col", "Lat", "Lon", "Ped", "alpha", "sat"))}
+    keys = list(int_rows[0].keys())
+    internals = {kk: np.array([r[kk] for r in int_rows]) for kk in keys}
+    return Run(
+        sc,
+        controller,
+        arr[:, 0],
+        data,
+        np.array(ctl_t),
+        control,
+        np.array(ctl_t),
+        internals,
+        100.0 * float(np.mean(carr[:, 5])),
+        time.perf_counter() - t_wall,
+    )
+
+
+def signal_metrics(
+    t: np.ndarray, y: np.ndarray, target: float, t0: float, t_end: float | None = None
+) -> dict[str, float | None]:
+    """Step-response metrics of ``y`` settling to ``target`` after ``t0`` (CONTROL_SPEC §5).
+
+    With ``d = y - target`` and ``d0 = d(t0)``: settling = last time |d| > 2 % |d0| (minus t0;
+    None if still outside at the end of the window), rise = first time |d| <= 10 % |d0|,
+    overshoot = max(0, -sign(d0) d) / |d0| in %, e_ss = mean |d| over the last 0.5 s of the
+    window, IAE / ITAE / ISE over the window. ``t_end`` closes the window (e.g. before a
+    disturbance). With d0 = 0 only the error integrals, e_ss and the peak are given.
+    """
+    if t_end is None:
+        t_end = float(t[-1])
+    m = (t >= t0 - 1e-9) & (t <= t_end + 1e-9)
+    tt, d = t[m], y[m] - target
+    d0 = float(d[0])
+    dt = np.diff(tt, prepend=tt[0])
+    ad = np.abs(d)
+    out: dict[str, float | None] = {
+        "d0": d0,
+        "peak_abs": float(ad.max()),
+        "e_ss": float(ad[tt >= tt[-1] - 0.5].mean()),
+        "iae": float(np.sum(ad * dt)),
+        "itae": float(np.sum((tt - t0) * ad * dt)),
+        "ise": float(np.sum(d * d * dt)),
+        "settling_s": None,
+        "rise_s": None,
+        "overshoot_pct": None,
+    }
+    if abs(d0) > 1e-12:
+        outside = np.nonzero(ad > 0.02 * abs(d0))[0]
+        if len(outside) == 0:
+            out["settling_s"] = 0.0
+        elif outside[-1] < len(tt) - 1:
+            out["settling_s"] = float(tt[outside[-1] + 1] - t0)
+        inside = np.nonzero(ad <= 0.1 * abs(d0))[0]
+        if len(inside):
+            out["rise_s"] = float(tt[inside[0]] - t0)
+        out["overshoot_pct"] = float(max(0.0, float(np.max(-np.sign(d0) * d))) / abs(d0) * 100)
+    return out
+
+
+def run_metrics(run: Run) -> list[dict]:
+    """One record per signal of ``run`` (metrics plus control effort of the run)."""
+    sc = run.scenario
+    t = run.t
+    t_end = sc.disturbance[0] if sc.disturbance is not None else None
+    recs = []
+    effort = {
+        "u_max_L_nm": float(np.max(np.abs(run.control["Lat"]))),
+        "u_max_M_nm": float(np.max(np.abs(run.control["Lon"]))),
+        "u_max_N_nm": float(np.max(np.abs(run.control["Ped"]))),
+        "u_int_sq": float(
+            np.sum(run.control["Lat"] ** 2 + run.control["Lon"] ** 2 + run.control["Ped"] ** 2)
+            * sc.ts_s
+        ),
+        "saturated_pct": run.saturated_pct,
+        "alpha_peak_deg": float(np.max(np.abs(run.data["alpha"]))),
+        "w_peak_rad_s": float(max(np.max(run.data[w]) for w in ("w1", "w2", "w3"))),
+    }
+    for s in SIGNALS:
+        y = run.data[s] if s != "U" else run.data["U"]
+        t0 = 0.0
+        target = 0.0
+        if s == "h":
+            target = sc.altitude0_m
+        if s == "phi" and sc.roll_step is not None:
+            t0, target = sc.roll_step[0], sc.roll_step[1]
+        m = signal_metrics(t, y, target, t0, t_end)
+        rec = {
+            "scenario": sc.name,
+            "controller": run.controller,
+            "signal": s,
+            "unit": UNITS[s],
+            **m,
+            **effort,
+        }
+        if sc.disturbance is not None:
+            after = t >= sc.disturbance[0]
+            rec["disturbance_peak"] = float(np.max(np.abs(y[after] - target)))
+            rec["e_ss_end"] = float(np.mean(np.abs(y[t >= t[-1] - 0.5] - target)))
+        if s in ("phi", "theta", "psi"):
+            rec["meets_claim"] = bool(
+                m["settling_s"] is not None
+                and m["settling_s"] <= CLAIM["settling_s"]
+                and m["overshoot_pct"] is not None
+                and m["overshoot_pct"] <= CLAIM["overshoot_pct"]
+                and m["e_ss"] <= CLAIM["e_ss"]
+            )
+        recs.append(rec)
+    return recs
+
+
+# ------------------------------------------------------------------------------------ output
+
+
+def write_csv(run: Run, path: Path) -> None:
+    """Dense time series plus the held control commands of that instant."""
+    idx = np.minimum(
+        np.searchsorted(run.control_t, run.t - 1e-9, side="right") - 1, len(run.control_t) - 1
+    )
+    idx = np.maximum(idx, 0)
+    cols = list(run.data)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(
+            ["t_s", *[f"{c}_{_unit(c)}" for c in cols], "Col_n", "Lat_nm", "Lon_nm", "Ped_nm"]
+        )
+        for i in range(len(run.t)):
+            j = idx[i]
+            w.writerow(
+                [
+                    f"{run.t[i]:.4f}",
+                    *[f"{run.data[c][i]:.6g}" for c in cols],
+                    *[f"{run.control[c][j]:.6g}" for c in ("Col", "Lat", "Lon", "Ped")],
+                ]
+            )
+
+
+def _unit(c: str) -> str:
+    return {
+        "phi": "deg",
+        "theta": "deg",
+        "psi": "deg",
+        "p": "deg_s",
+        "q": "deg_s",
+        "r": "deg_s",
+        "h": "m",
+        "climb": "m_s",
+        "U": "m_s",
+        "V": "m_s",
+        "W": "m_s",
+        "w1": "rad_s",
+        "w2": "rad_s",
+        "w3": "rad_s",
+        "alpha": "deg",
+    }[c]
+
+
+STYLE = {
+    "fhybrid": {"color": "#1f5fbf", "lw": 1.6},
+    "arst": {"color": "#d2552a", "lw": 1.3, "ls": "--"},
+}
+
+
+def _figure(
+    runs: dict[str, Run],
+    panels: Sequence[tuple[str, str, str]],
+    title: str,
+    path: Path,
+    control: bool = False,
+) -> None:
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(
+        len(panels), 1, figsize=(7.5, 1.9 * len(panels) + 0.6), sharex=True, squeeze=False
+    )
+    for ax, (key, label, _) in zip(axes[:, 0], panels, strict=True):
+        for name, run in runs.items():
+            if control:
+                ax.step(
+                    run.control_t, run.control[key], where="post", label=LABELS[name], **STYLE[name]
+                )
+            else:
+                ax.plot(run.t, run.data[key], label=LABELS[name], **STYLE[name])
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(loc="best", fontsize=8)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def write_figures(runs: dict[str, Run], outdir: Path) -> list[Path]:
+    """The paper's Figs 9-13 and the internals figure for one scenario."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    sc = next(iter(runs.values())).scenario
+    pre = f"{sc.name}: "
+    specs = [
+        (
+            "fig09_commands.png",
+            [
+                ("Col", "Col [N]", ""),
+                ("Lat", "Lat L [N m]", ""),
+                ("Lon", "Lon M [N m]", ""),
+                ("Ped", "Ped N [N m]", ""),
+            ],
+            "Fig 9 - control commands",
+            True,
+        ),
+        (
+            "fig10_height.png",
+            [("h", "height [m]", ""), ("climb", "vertical speed [m/s]", "")],
+            "Fig 10 - height and vertical speed",
+            False,
+        ),
+        (
+            "fig11_euler.png",
+            [
+                ("phi", "roll phi [deg]", ""),
+                ("theta", "pitch theta [deg]", ""),
+                ("psi", "yaw psi [deg]", ""),
+            ],
+            "Fig 11 - Euler angles",
+            False,
+        ),
+        (
+            "fig12_rates.png",
+            [("p", "p [deg/s]", ""), ("q", "q [deg/s]", ""), ("r", "r [deg/s]", "")],
+            "Fig 12 - body rates",
+            False,
+        ),
+        (
+            "fig13_velocity.png",
+            [("U", "U [m/s]", ""), ("V", "V [m/s]", ""), ("W", "W [m/s]", "")],
+            "Fig 13 - body velocities",
+            False,
+        ),
+    ]
+    paths = []
+    for fname, panels, title, ctl in specs:
+        p = outdir / fname
+        _figure(runs, panels, pre + title + " (F-Hybrid vs adaptive RST)", p, control=ctl)
+        paths.append(p)
+    paths.append(_internals_figure(runs, outdir / "fig_internals.png"))
+    return paths
+
+
+def _internals_figure(runs: dict[str, Run], path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, 2, figsize=(11, 7.5), sharex=True)
+    fh = runs.get("fhybrid")
+    ar = runs.get("arst")
+    chans = ("phi", "theta", "psi")
+    params = ("r0", "r1", "s0", "s1", "s2", "t0", "t1")
+    for row, ch in enumerate(chans):
+        ax = axes[row, 0]
+        for name, run, style in (("F-Hybrid", fh, "-"), ("ARST", ar, "--")):
+            if run is None:
+                continue
+            for pnm in params:
+                v = run.internals[f"{ch}.{pnm}"]
+                ref = v[0] if abs(v[0]) > 1e-12 else (abs(run.internals[f"{ch}.t0"][0]) or 1.0)
+                base = v[0] if abs(v[0]) > 1e-12 else 0.0
+                ax.plot(
+                    run.internals_t,
+                    (v - base) / abs(ref) * 100,
+                    style,
+                    lw=1,
+                    label=f"{name} {pnm}" if row == 0 else None,
+                )
+        ax.set_ylabel(f"{ch}: change of R,S,T [%]")
+        ax.grid(True, alpha=0.3)
+        ax2 = axes[row, 1]
+        if fh is not None:
+            for g, c in (("G_R", "#1f5fbf"), ("G_S", "#2a9d4b"), ("G_T", "#b03aa0")):
+                ax2.plot(
+                    fh.internals_t,
+                    fh.internals[f"{ch}.{g}"],
+                    color=c,
+                    lw=1.3,
+                    label=g if row == 0 else None,
+                )
+        ax2.set_ylabel(f"{ch}: fuzzy gains")
+        ax2.set_ylim(0, 1)
+        ax2.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=6, ncol=2, loc="best")
+    axes[0, 1].legend(fontsize=8, loc="best")
+    axes[-1, 0].set_xlabel("time [s]")
+    axes[-1, 1].set_xlabel("time [s]")
+    sc = next(iter(runs.values())).scenario
+    fig.suptitle(
+        f"{sc.name}: controller internals (adaptive parameters relative to their "
+        "start; F-Hybrid fuzzy gains)",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _fmt(v, nd=3) -> str:
+    if v is None:
+        return "not settled"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        if v != 0 and (abs(v) < 10 ** (-nd) or abs(v) >= 1e4):
+            return f"{v:.2e}"
+        return f"{v:.{nd}f}"
+    return str(v)
+
+
+MD_COLS = ("settling_s", "rise_s", "overshoot_pct", "e_ss", "iae", "itae", "peak_abs")
+
+
+def write_metrics(records: list[dict], scenarios: Sequence[Scenario], outdir: Path) -> None:
+    """metrics.json (records), metrics.csv (same, flat), metrics.md (tables per scenario)."""
+    tmp = outdir / ".metrics.json.tmp"
+    tmp.write_text(json.dumps({"claim": CLAIM, "records": records}, indent=1))
+    os.replace(tmp, outdir / "metrics.json")
+    keys: list[str] = []
+    for r in records:
+        for k in r:
+            if k not in keys:
+                keys.append(k)
+    with open(outdir / "metrics.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        for r in records:
+            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in keys})
+    lines = [
+        "# Paper reproduction: F-Hybrid vs adaptive RST",
+        "",
+        "2 % settling, rise to 10 %, overshoot and e_ss (mean |error| over the last 0.5 s) "
+        "on the dense plant output; IAE/ITAE in unit*s / unit*s^2. Claim (paper Sec. 4): "
+        f"settling <= {CLAIM['settling_s']} s, overshoot <= {CLAIM['overshoot_pct']} %, "
+        f"e_ss <= {CLAIM['e_ss']} deg.",
+        "",
+    ]
+    for sc in scenarios:
+        lines += [f"## {sc.name}", "", sc.description, ""]
+        if sc.disturbance is not None:
+            lines += [
+                f"Transient metrics use t < {sc.disturbance[0]} s (before the disturbance); "
+                "`dist peak` and `e_ss end` are after it.",
+                "",
+            ]
+        head = ["controller", "signal", *MD_COLS, "meets claim"]
+        if sc.disturbance is not None:
+            head[-1:-1] = ["dist peak", "e_ss end"]
+        lines.append("| " + " | ".join(head) + " |")
+        lines.append("|" + "---|" * len(head))
+        for r in records:
+            if r["scenario"] != sc.name:
+                continue
+            cells = [
+                LABELS[r["controller"]],
+                f"{r['signal']} [{r['unit']}]",
+                *[_fmt(r[c]) if not (c == "settling_s" and r["d0"] == 0) else "-" for c in MD_COLS],
+            ]
+            if r["d0"] == 0:
+                cells[3] = cells[4] = "-"
+                cells[2] = "-"
+            if sc.disturbance is not None:
+                cells += [_fmt(r["disturbance_peak"]), _fmt(r["e_ss_end"])]
+            cells.append(_fmt(r.get("meets_claim")) if "meets_claim" in r else "")
+            lines.append("| " + " | ".join(cells) + " |")
+        eff = {r["controller"]: r for r in records if r["scenario"] == sc.name}
+        lines += [
+            "",
+            "| controller | max L [N m] | max M [N m] | max N [N m] | sum u^2 Ts | "
+            "saturated [%] | peak alpha [deg] | peak rotor [rad/s] |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for c, r in eff.items():
+            lines.append(
+                f"| {LABELS[c]} | {_fmt(r['u_max_L_nm'])} | {_fmt(r['u_max_M_nm'])} | "
+                f"{_fmt(r['u_max_N_nm'])} | {_fmt(r['u_int_sq'])} | "
+                f"{_fmt(r['saturated_pct'], 1)} | {_fmt(r['alpha_peak_deg'], 2)} | "
+                f"{_fmt(r['w_peak_rad_s'], 1)} |"
+            )
+        lines.append("")
+    (outdir / "metrics.md").write_text("\n".join(lines))
+
+
+class _Progress:
+    """One status line on stderr (redrawn in place on a terminal, plain lines otherwise)."""
+
+    def __init__(self, total: int, stream=sys.stderr):
+        self.total = total
+        self.done = 0
+        self.stream = stream
+        self.tty = stream.isatty()
+        self.t0 = time.perf_counter()
+        self._last = -1.0
+
+    def update(self, label: str, frac: float) -> None:
+        if not self.tty and frac < 1.0:
+            return
+        pct = 100.0 * (self.done + frac) / self.total
+        if self.tty and pct - self._last < 1.0 and frac < 1.0:
+            return
+        self._last = pct
+        bar = "#" * int(pct / 5) + "." * (20 - int(pct / 5))
+        msg = f"[{bar}] {pct:5.1f}%  {label:<24} {time.perf_counter() - self.t0:5.1f} s"
+        if self.tty:
+            self.stream.write("\r" + msg)
+        else:
+            self.stream.write(msg + "\n")
+        self.stream.flush()
+
+    def step_done(self) -> None:
+        self.done += 1
+
+    def close(self, text: str) -> None:
+        if self.tty:
+            self.stream.write("\n")
+        self.stream.write(text + "\n")
+        self.stream.flush()
+
+
+def reproduce(
+    outdir: Path, names: Sequence[str], figures: bool = True, stream=sys.stderr
+) -> list[dict]:
+    """Run ``names`` x both controllers, write everything under ``outdir``; return records."""
+    scenarios = [SCENARIOS[n]() for n in names]
+    outdir.mkdir(parents=True, exist_ok=True)
+    prog = _Progress(len(scenarios) * (len(CONTROLLERS) + (1 if figures else 0)), stream)
+    records: list[dict] = []
+    for sc in scenarios:
+        sdir = outdir / sc.name
+        sdir.mkdir(exist_ok=True)
+        runs: dict[str, Run] = {}
+        for c in CONTROLLERS:
+            label = f"{sc.name} / {c}"
+            runs[c] = simulate(sc, c, progress=lambda f, lb=label: prog.update(lb, f))
+            prog.step_done()
+            write_csv(runs[c], sdir / f"{c}.csv")
+            records += run_metrics(runs[c])
+        if figures:
+            prog.update(f"{sc.name} / figures", 0.0)
+            write_figures(runs, sdir)
+            prog.step_done()
+            prog.update(f"{sc.name} / figures", 0.0)
+    write_metrics(records, scenarios, outdir)
+    prog.close(
+        f"wrote {outdir}/metrics.md, metrics.json, metrics.csv and "
+        f"{len(scenarios)} scenario folder(s) in {time.perf_counter() - prog.t0:.1f} s"
+    )
+    return records
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="trirotor-paper",
+        description="Reproduce the paper's simulations: F-Hybrid beside the adaptive RST on the "
+        "nonlinear tri-rotor model; figures (PNG), time series (CSV) and metrics "
+        "(Markdown, CSV, JSON).",
+    )
+    ap.add_argument("--out", required=True, type=Path, help="output directory")
+    ap.add_argument(
+        "--scenario",
+        action="append",
+        choices=sorted(SCENARIOS),
+        default=None,
+        help="scenario to run (repeatable; default: all)",
+    )
+    ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    args = ap.parse_args(argv)
+    names = args.scenario or list(SCENARIOS)
+    try:
+        reproduce(args.out, names, figures=not args.no_figures)
+    except OSError as exc:
+        print(f"trirotor-paper: cannot write to {args.out}: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
