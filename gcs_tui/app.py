@@ -68,6 +68,7 @@ class GcsApp(App):
         Binding("h", "hold", "hold"),
         Binding("question_mark", "help", "help"),
         Binding("q", "quit", "quit"),
+        Binding("ctrl+c", "quit", "quit", show=False, priority=True),
     ]
 
     def __init__(
