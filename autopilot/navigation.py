@@ -183,8 +183,9 @@ class VehicleNavigator:
         )
         for ev in events:
             self.notify(ev.severity, ev.text)
-            if ev.mode is None or ev.mode == vehicle.mode.name:
+            if ev.mode is None:
                 continue
-            vehicle.failsafe = ev.kind
-            if not vehicle.set_mode(md.mode_by_name(ev.mode)).ok:
+            if ev.mode != vehicle.mode.name and not vehicle.set_mode(md.mode_by_name(ev.mode)).ok:
                 vehicle.set_mode(md.AUTO_LAND)  # e.g. RTL without a position: land here
+            # Reported until disarm or until the user picks a mode (set_mode clears it).
+            vehicle.failsafe = ev.kind

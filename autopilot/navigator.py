@@ -226,9 +226,14 @@ class Navigator:
         self.store.mission_mode = 0
 
     def reposition_global(
-        self, lat_deg: float, lon_deg: float, alt_m: float, amsl: bool, yaw_deg: float,
+        self,
+        lat_deg: float,
+        lon_deg: float,
+        alt_m: float,
+        amsl: bool,
+        yaw_deg: float,
         speed_m_s: float,
-    ) -> None:  # fmt: skip
+    ) -> None:
         """DO_REPOSITION in geodetic form: NaN fields mean "keep"; ``amsl`` picks the datum."""
         n = e = None
         if math.isfinite(lat_deg) and math.isfinite(lon_deg):
@@ -358,8 +363,9 @@ class Navigator:
             yaw = act.yaw_rad
             if yaw is None and dist > max(2.0 * radius, 3.0):
                 yaw = math.atan2(de, dn)
-            tgt = GuidanceTarget(act.north_m, act.east_m, speed_m_s=self.speed_m_s,
-                                 altitude_m=act.alt_m, yaw_rad=yaw)  # fmt: skip
+            tgt = GuidanceTarget(
+                act.north_m, act.east_m, speed_m_s=self.speed_m_s, altitude_m=act.alt_m, yaw_rad=yaw
+            )
             if yaw is not None and act.yaw_rad is None and dist <= max(2.0 * radius, 3.0):
                 act.yaw_rad = yaw
             arrived = dist <= radius and abs(act.alt_m - h) <= p.alt_rad_m

@@ -200,16 +200,40 @@ class MissionProtocol:
         current = 1 if item.seq == self.store.current else 0
         if as_int:
             return mavlink.MAVLink_mission_item_int_message(
-                ts, tc, item.seq, item.frame, item.command, current, item.autocontinue,
-                item.param1, item.param2, item.param3, item.param4, item.x, item.y, item.z,
+                ts,
+                tc,
+                item.seq,
+                item.frame,
+                item.command,
+                current,
+                item.autocontinue,
+                item.param1,
+                item.param2,
+                item.param3,
+                item.param4,
+                item.x,
+                item.y,
+                item.z,
                 MISSION,
-            )  # fmt: skip
+            )
         frame = _INT_TO_FLOAT_FRAME.get(item.frame, item.frame)
         return mavlink.MAVLink_mission_item_message(
-            ts, tc, item.seq, frame, item.command, current, item.autocontinue,
-            item.param1, item.param2, item.param3, item.param4,
-            item.lat_deg, item.lon_deg, item.z, MISSION,
-        )  # fmt: skip
+            ts,
+            tc,
+            item.seq,
+            frame,
+            item.command,
+            current,
+            item.autocontinue,
+            item.param1,
+            item.param2,
+            item.param3,
+            item.param4,
+            item.lat_deg,
+            item.lon_deg,
+            item.z,
+            MISSION,
+        )
 
     @staticmethod
     def _decode_item(msg: Any) -> MissionItem | int:

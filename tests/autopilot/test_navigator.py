@@ -25,9 +25,19 @@ DT = 0.05
 def wp(seq, north, east, alt, cmd=mi.NAV_WAYPOINT, p1=0.0, p2=0.0, p4=math.nan, frame=None):
     lat, lon, _ = HOME.ned_to_geodetic(north, east, 0.0)
     return MissionItem(
-        seq, frame or mi.FRAME_GLOBAL_RELATIVE_ALT_INT, cmd, 0, 1, p1, p2, 0.0, p4,
-        round(lat * 1e7), round(lon * 1e7), alt,
-    )  # fmt: skip
+        seq,
+        frame or mi.FRAME_GLOBAL_RELATIVE_ALT_INT,
+        cmd,
+        0,
+        1,
+        p1,
+        p2,
+        0.0,
+        p4,
+        round(lat * 1e7),
+        round(lon * 1e7),
+        alt,
+    )
 
 
 def cmd(seq, command, p1=0.0, p2=0.0, z=0.0):
@@ -74,8 +84,9 @@ class Rig:
         if items:
             self.store.replace(list(items))
         self.texts: list[str] = []
-        self.nav = Navigator(self.store, HOME, params or NavParams(),
-                             statustext=lambda s, t: self.texts.append(t))  # fmt: skip
+        self.nav = Navigator(
+            self.store, HOME, params or NavParams(), statustext=lambda s, t: self.texts.append(t)
+        )
         self.v = Kinematic()
         self.t = 0.0
         self.armed = True
@@ -199,9 +210,12 @@ def test_rtl_climbs_before_returning_and_lands_at_home():
             assert math.hypot(x, y) < 1.0  # ... except the descent over home
     assert math.hypot(rig.v.n, rig.v.e) < 0.5
     # Descent: 1.5 m/s above MPC_LAND_ALT1, 0.7 m/s below it.
-    climbs = [(h, e[4].target.climb_m_s) for e in rig.log
-              if e[4].target is not None and e[4].target.climb_m_s is not None
-              for h in [e[3]]]  # fmt: skip
+    climbs = [
+        (h, e[4].target.climb_m_s)
+        for e in rig.log
+        if e[4].target is not None and e[4].target.climb_m_s is not None
+        for h in [e[3]]
+    ]
     assert {c for h, c in climbs if h > 6} == {-1.5}
     assert {c for h, c in climbs if h < 4} == {-0.7}
     assert rig.log[-1][4].phase == "landing"
@@ -221,8 +235,13 @@ def test_reposition_flies_there_and_holds_in_loiter():
 
 
 def test_new_mission_mid_flight_restarts_and_set_current_jumps():
-    rig = Rig([MissionItem(0, mi.FRAME_GLOBAL_RELATIVE_ALT_INT, mi.NAV_TAKEOFF, z=5.0),
-               wp(1, 50, 0, 5), wp(2, 50, 50, 5)])  # fmt: skip
+    rig = Rig(
+        [
+            MissionItem(0, mi.FRAME_GLOBAL_RELATIVE_ALT_INT, mi.NAV_TAKEOFF, z=5.0),
+            wp(1, 50, 0, 5),
+            wp(2, 50, 50, 5),
+        ]
+    )
     rig.mode(NavMode.MISSION)
     rig.run(60, until=lambda r: r.store.current == 1)
     rig.run(2)

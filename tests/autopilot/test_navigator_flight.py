@@ -1,0 +1,160 @@
+"""Missions and failsafes flown in the full simulation: physics, estimator, F-Hybrid, guidance.
+
+No sockets: the vehicle is stepped the way the scheduler steps it (control every Ts, slow logic
+every 50 ms), so these check the closed loop itself: waypoints reached where they are, landed
+state following the physics, failsafes ending landed and disarmed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from autopilot import mission_items as mi
+from autopilot.geo import DEFAULT_HOME, Home
+from autopilot.mavlink import modes as md
+from autopilot.mission_items import MissionItem, MissionStore
+from autopilot.nav_params import register_params
+from autopilot.navigation import VehicleNavigator
+from autopilot.parameters import ParamStore
+from autopilot.vehicle import IN_AIR, LANDING, ON_GROUND, TAKEOFF, Vehicle
+from simulator import Simulation, load_params
+
+HOME = Home(*DEFAULT_HOME)
+
+
+class Flight:
+    def __init__(self, overrides=None, params=None, link_clock=None):
+        p = load_params("realistic", overrides=overrides)
+        self.sim = Simulation(p, seed=1, noise=False)
+        self.store = ParamStore()
+        register_params(self.store)
+        for k, v in (params or {}).items():
+            assert self.store.set(k, v) is None
+        self.texts: list[str] = []
+        self.vehicle = Vehicle(self.sim, self.store, HOME, notify=lambda s, t: self.texts.append(t))
+        self.mission = MissionStore()
+        self.nav = VehicleNavigator(self.mission, self.store, HOME, self.vehicle.notify, link_clock)
+        self.vehicle.navigator = self.nav
+        self.t = 0.0
+        self.k = 0
+        self.trace = []  # (t, north, east, alt, landed_state, mission current)
+        self.run(1.0)  # estimator alignment
+
+    def run(self, seconds, until=None):
+        v = self.vehicle
+        for _ in range(round(seconds / v.ts_s)):
+            v.control_step(self.t)
+            self.t += v.ts_s
+            self.k += 1
+            if self.k % 5 == 0:
+                v.slow_step(self.t)
+                tr = self.sim.truth()
+                n, e, d = tr.position_ned_m
+                self.trace.append((self.t, n, e, -d, v.landed_state, self.mission.current))
+                if until is not None and until(self):
+                    return True
+        return False
+
+
+def wp(seq, north, east, alt, cmd=mi.NAV_WAYPOINT, p1=0.0):
+    lat, lon, _ = HOME.ned_to_geodetic(north, east, 0.0)
+    return MissionItem(
+        seq,
+        mi.FRAME_GLOBAL_RELATIVE_ALT_INT,
+        cmd,
+        0,
+        1,
+        p1,
+        0.0,
+        0.0,
+        math.nan,
+        round(lat * 1e7),
+        round(lon * 1e7),
+        alt,
+    )
+
+
+def test_mission_in_full_physics_visits_every_waypoint_and_lands_home():
+    f = Flight(params={"RTL_RETURN_ALT": 15.0})
+    square = [(25, 0), (25, 25), (0, 25)]
+    items = [MissionItem(0, mi.FRAME_GLOBAL_RELATIVE_ALT_INT, mi.NAV_TAKEOFF, z=10.0)]
+    items += [wp(i + 1, n, e, 10.0) for i, (n, e) in enumerate(square)]
+    items.append(wp(4, 0, 0, 10.0, cmd=mi.NAV_LOITER_TIME, p1=3.0))
+    items.append(MissionItem(5, mi.FRAME_MISSION, mi.NAV_RETURN_TO_LAUNCH))
+    f.mission.replace(items)
+    assert f.vehicle.set_mode(md.AUTO_MISSION).ok
+    assert f.vehicle.arm().ok
+    assert f.run(150, until=lambda f: not f.vehicle.armed)
+    assert list(f.mission.reached) == [0, 1, 2, 3, 4, 5]
+    # Each waypoint was passed inside the 2 m acceptance radius (judged on the estimate; the
+    # true position, traced here, is within the estimator's few-cm error of it), at 10 m.
+    for i, (n, e) in enumerate(square, start=1):
+        d = min(math.hypot(x - n, y - e) for _, x, y, _, _, cur in f.trace if cur == i)
+        assert d <= 2.0 + 0.15
+        alts = [h for _, x, y, h, _, cur in f.trace if cur == i and math.hypot(x - n, y - e) < 2]
+        assert all(abs(h - 10.0) < 0.8 for h in alts)
+    _, n, e, h, state, _ = f.trace[-1]
+    assert math.hypot(n, e) < 1.0 and h < 0.05 and state == ON_GROUND
+    # Landed state followed the flight: on the ground, taking off, in the air, landing, landed.
+    seq = [s for i, (*_, s, _) in enumerate(f.trace) if i == 0 or s != f.trace[i - 1][4]]
+    assert seq == [ON_GROUND, TAKEOFF, IN_AIR, LANDING, ON_GROUND]
+    assert "auto-disarmed after landing" in f.texts
+
+
+def test_lost_motor_is_reported_and_ends_on_the_ground_disarmed():
+    f = Flight()
+    assert f.vehicle.set_mode(md.AUTO_LOITER).ok and f.vehicle.arm().ok
+    f.nav.takeoff(f.vehicle, 15.0)
+    assert f.run(20, until=lambda f: f.vehicle.mode.name == "AUTO.LOITER")
+    f.run(2)
+    assert f.store.set("SIM_MOT2_EFF", 0.0) is None
+    assert f.run(30, until=lambda f: not f.vehicle.armed)
+    assert any(t.startswith("Failsafe: motor 2 failure") for t in f.texts)
+    assert f.vehicle.failsafe in ("motor2", "")  # cleared again by the disarm
+    assert f.trace[-1][3] < 0.1 and f.vehicle.landed_state == ON_GROUND
+
+
+def test_low_battery_returns_home_and_lands():
+    # A 2.2 Ah pack takes too long to drain in a unit test; a 0.2 Ah one lasts about a minute.
+    f = Flight(
+        overrides={"battery": {"capacity_ah": 0.2}},
+        params={"BAT_LOW_THR": 0.5, "BAT_CRIT_THR": 0.02, "RTL_RETURN_ALT": 12.0},
+    )
+    assert f.vehicle.set_mode(md.AUTO_LOITER).ok and f.vehicle.arm().ok
+    f.nav.takeoff(f.vehicle, 10.0)
+    f.run(15, until=lambda f: f.vehicle.mode.name == "AUTO.LOITER")
+    f.nav.reposition(
+        f.vehicle,
+        lat_deg=HOME.ned_to_geodetic(30, 0, 0)[0],
+        lon_deg=HOME.ned_to_geodetic(30, 0, 0)[1],
+        alt_m=math.nan,
+        amsl=True,
+        yaw_deg=math.nan,
+        speed_m_s=math.nan,
+    )
+    assert f.run(200, until=lambda f: f.vehicle.mode.name == "AUTO.RTL")
+    assert any(t.startswith("Failsafe: battery low") for t in f.texts)
+    assert f.run(120, until=lambda f: not f.vehicle.armed)
+    _, n, e, h, state, _ = f.trace[-1]
+    assert math.hypot(n, e) < 1.5 and h < 0.05 and state == ON_GROUND
+
+
+@pytest.mark.parametrize(("action", "mode"), [(1, "AUTO.LOITER"), (3, "AUTO.LAND")])
+def test_gcs_link_loss_switches_mode(action, mode):
+    clock = {"now": 0.0, "heard": 0.0}
+    f = Flight(
+        params={"NAV_DLL_ACT": float(action), "COM_DL_LOSS_T": 5.0},
+        link_clock=lambda: (clock["now"], clock["heard"]),
+    )
+    assert f.vehicle.set_mode(md.AUTO_LOITER).ok and f.vehicle.arm().ok
+    f.nav.takeoff(f.vehicle, 8.0)
+    f.run(15, until=lambda f: f.vehicle.mode.name == "AUTO.LOITER")
+    clock["now"] = clock["heard"] = 100.0
+    f.run(1)
+    assert f.vehicle.mode.name == "AUTO.LOITER" and not f.vehicle.failsafe
+    clock["now"] = 105.5
+    f.run(0.2)
+    assert any(t.startswith("Failsafe: GCS link lost") for t in f.texts)
+    assert f.vehicle.mode.name == mode and f.vehicle.failsafe == "gcs_link"
