@@ -3,11 +3,12 @@
 What the controller sees is this estimate, never the simulator's truth.
 
 - Attitude: a Mahony complementary filter on the unit quaternion (scalar first, body FRD to world
-  NED). The gyro is integrated with the exact exponential map; the accelerometer pulls the tilt
-  toward the measured gravity direction (only while the specific force is within
-  ``ACC_GATE`` of 1 g, so sustained manoeuvres do not bias it) and the magnetometer pulls the
-  heading only (the correction is about the world down axis, so a magnetic disturbance cannot
-  tilt the estimate).
+  NED) with gyro-bias learning. The gyro is integrated with the exact exponential map. The
+  accelerometer pulls the tilt toward the measured gravity direction after the vehicle's own
+  acceleration (from GPS velocity, low-passed) is removed, as PX4's attitude_estimator_q does:
+  without that a multirotor's accelerometer points along the thrust axis and pulls the
+  estimate level in every sustained tilt. The magnetometer pulls the heading only (the
+  correction is about the world down axis, so a magnetic disturbance cannot tilt the estimate).
 - Position/velocity (NED): the accelerometer rotated to NED plus gravity predicts; GPS corrects
   north/east position and velocity, the barometer corrects down position, GPS vertical velocity
   corrects the down velocity. Without GPS (``gps_fix < 3``) the horizontal estimate dead-reckons
@@ -36,11 +37,17 @@ PN, PE, PD = 4, 5, 6
 VN, VE, VD = 7, 8, 9
 T_GPS = 10  # time since the last good GPS sample, s
 INIT = 11  # 1 once aligned
-N_STATE = 12
+GV = 12  # 12..14: previous GPS velocity (NED), for the kinematic acceleration
+AF = 15  # 15..17: low-passed NED acceleration from GPS velocity, m/s^2
+BG = 18  # 18..20: gyro bias estimate, rad/s (body)
+N_STATE = 21
 
-KP_ACC = 0.3  # rad/s per unit vector error: tilt correction bandwidth
+KP_ACC = 0.15  # rad/s per unit vector error: tilt correction bandwidth
+KI_ACC = 0.02  # 1/s^2: gyro bias learning from the tilt/heading error
 KP_MAG = 0.2  # heading correction bandwidth, 1/s
-ACC_GATE = 0.15  # accept accel for tilt only if | |f| - g | < ACC_GATE * g
+ACC_GATE = 0.15  # use the gravity reference only if | |g_meas| - g | < ACC_GATE * g
+TAU_ACC_S = 0.1  # low-pass on the GPS-derived acceleration
+BIAS_MAX = 0.05  # rad/s, clamp of the bias estimate
 K_POS = 2.0  # 1/s, GPS/baro position correction
 K_VEL = 3.0  # 1/s, velocity correction
 K_VBARO = 1.0  # 1/s^2, baro position error into down velocity
@@ -105,16 +112,35 @@ def estimator_step(
         s[VE] = gps_vel[1] if gps_ok > 0.5 else 0.0
         s[VD] = gps_vel[2] if gps_ok > 0.5 else 0.0
         s[T_GPS] = 0.0 if gps_ok > 0.5 else 1e9
+        for i in range(3):
+            s[GV + i] = gps_vel[i] if gps_ok > 0.5 else 0.0
+        s[AF : AF + 3] = 0.0
+        s[BG : BG + 3] = 0.0
         s[INIT] = 1.0
         return s
     q = s[QW : QZ + 1].copy()
     R = _rot(q)
     # -- attitude correction terms (body frame) ---------------------------------------------
     ex, ey, ez = 0.0, 0.0, 0.0
-    fn = math.sqrt(accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2)
+    # kinematic acceleration (NED) from GPS velocity, low-passed
+    if gps_ok > 0.5:
+        a = dt / (TAU_ACC_S + dt)
+        for i in range(3):
+            raw = (gps_vel[i] - s[GV + i]) / dt
+            s[AF + i] += a * (raw - s[AF + i])
+            s[GV + i] = gps_vel[i]
+    else:
+        for i in range(3):
+            s[AF + i] *= 0.9  # decay toward "not accelerating" without GPS
+    # gravity in body axes = R^T a_ned - f  (f = R^T (a_ned - g_ned))
+    an, ae, ad = s[AF], s[AF + 1], s[AF + 2]
+    gx = R[0, 0] * an + R[1, 0] * ae + R[2, 0] * ad - accel[0]
+    gy = R[0, 1] * an + R[1, 1] * ae + R[2, 1] * ad - accel[1]
+    gz = R[0, 2] * an + R[1, 2] * ae + R[2, 2] * ad - accel[2]
+    fn = math.sqrt(gx * gx + gy * gy + gz * gz)
     if fn > 1e-6 and abs(fn - g) < ACC_GATE * g:
         # measured and estimated "down" in body axes
-        mx_, my_, mz_ = -accel[0] / fn, -accel[1] / fn, -accel[2] / fn
+        mx_, my_, mz_ = gx / fn, gy / fn, gz / fn
         dx, dy, dz = R[2, 0], R[2, 1], R[2, 2]
         ex += kp_acc * (my_ * dz - mz_ * dy)
         ey += kp_acc * (mz_ * dx - mx_ * dz)
@@ -131,7 +157,15 @@ def estimator_step(
             ex += kp_mag * err * R[2, 0]
             ey += kp_mag * err * R[2, 1]
             ez += kp_mag * err * R[2, 2]
-    wx, wy, wz = gyro[0] + ex, gyro[1] + ey, gyro[2] + ez
+    # bias learning: the correction that persists is gyro bias (Mahony's integral term)
+    ki = KI_ACC / max(kp_acc, 1e-9)
+    errs = (ex, ey, ez)
+    for i in range(3):
+        b = s[BG + i] - ki * errs[i] * dt
+        s[BG + i] = min(max(b, -BIAS_MAX), BIAS_MAX)
+    wx = gyro[0] - s[BG] + ex
+    wy = gyro[1] - s[BG + 1] + ey
+    wz = gyro[2] - s[BG + 2] + ez
     # -- exact quaternion integration: q <- q * exp(w dt / 2) ----------------------------------
     wn = math.sqrt(wx * wx + wy * wy + wz * wz)
     ang = 0.5 * wn * dt
@@ -244,7 +278,7 @@ class Estimator:
         return Estimate(
             q,
             quat_to_euler(*q),
-            (float(gyro[0]), float(gyro[1]), float(gyro[2])),
+            (float(gyro[0] - st[BG]), float(gyro[1] - st[BG + 1]), float(gyro[2] - st[BG + 2])),
             (float(st[PN]), float(st[PE]), float(st[PD])),
             (float(st[VN]), float(st[VE]), float(st[VD])),
             bool(st[T_GPS] < GPS_TIMEOUT_S),

@@ -22,14 +22,14 @@ from pathlib import Path
 
 from autopilot.config import Config
 from autopilot.mavlink.codec import M
-from autopilot.mavlink.commands import CommandService, install_vehicle_commands
-from autopilot.mavlink.housekeeping import HousekeepingService
 from autopilot.mavlink.link import LinkError, open_link
-from autopilot.mavlink.offboard import OffboardService
-from autopilot.mavlink.params import ParamService
+from autopilot.mavlink.modes import STABILIZED
 from autopilot.mavlink.router import Router
-from autopilot.mavlink.telemetry import TelemetryService
 from autopilot.parameters import ParamsError, ParamStore
+
+# The simulator, the controller and the services import numba and compile/load kernels; they
+# are imported after the links are up and a MAV_STATE_BOOT heartbeat is out, so a ground
+# station sees the vehicle at once (start to first heartbeat, benchmarks/bench_sitl.py).
 
 SERVICES_PERIOD_S = 0.01
 SLOW_PERIOD_S = 0.05
@@ -102,9 +102,23 @@ class Runtime:
                 setup_signing(self.router, load_key(cfg.signing_key), self._clock_us)
             except SigningError as exc:
                 raise StartupError(str(exc)) from None
+        self._boot_heartbeat()
         self._build_vehicle()
         self._build_services()
         self._build_scheduler()
+
+    def _boot_heartbeat(self) -> None:
+        """One HEARTBEAT with MAV_STATE_BOOT while the rest starts (as PX4 does while booting)."""
+        self.router.send(
+            M.MAVLink_heartbeat_message(
+                15,
+                12,
+                M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                STABILIZED.custom_mode,
+                M.MAV_STATE_BOOT,
+                3,
+            )
+        )
 
     def _build_vehicle(self) -> None:
         from simulator import ParamsError as SimParamsError
@@ -132,6 +146,12 @@ class Runtime:
             self.log(f"warning: controller unavailable: {self.vehicle.design_error}")
 
     def _build_services(self) -> None:
+        from autopilot.mavlink.commands import CommandService, install_vehicle_commands
+        from autopilot.mavlink.housekeeping import HousekeepingService
+        from autopilot.mavlink.offboard import OffboardService
+        from autopilot.mavlink.params import ParamService
+        from autopilot.mavlink.telemetry import TelemetryService
+
         r = self.router
         self.commands = CommandService(r)
         self.params = ParamService(r, self.store, on_error=self.log)

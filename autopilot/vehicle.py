@@ -47,6 +47,7 @@ LANDED_ALT_M = 0.25  # estimate below this height with little vertical speed = o
 LANDED_CLIMB_M_S = 0.3
 LANDED_CONFIRM_S = 0.5
 MANUAL_MODES = ("MANUAL", "STABILIZED", "ALTCTL")
+ALT_LEAD_M = 1.0  # ALTCTL: largest distance between the altitude target and the vehicle
 
 
 class Navigator(Protocol):
@@ -266,7 +267,12 @@ class Vehicle:
             stick = (throttle - 0.5) * 2.0
             if abs(stick) < 0.05:
                 stick = 0.0
-            self._alt_sp = max(0.0, self._alt_sp + stick * s["MPC_Z_VEL_MAX"] * self.ts_s)
+            # the target may lead the vehicle by at most 1 m: pushing down on the ground then
+            # lowers the thrust (so the land detector sees it) without winding up
+            self._alt_sp = min(
+                max(self._alt_sp + stick * s["MPC_Z_VEL_MAX"] * self.ts_s, h - ALT_LEAD_M),
+                h + ALT_LEAD_M,
+            )
             return Setpoint((roll * tilt, -pitch * tilt, 0.0), self._alt_sp, None, yaw_rate)
         self._alt_sp = None
         thrust = (throttle if fresh else 0.0) / s["MPC_THR_HOVER"] * self.hover_thrust_n

@@ -117,7 +117,7 @@ class ParamService:
         value = decode_wire_value(float(msg.param_value), int(msg.param_type))
         reason = self.store.set(name, value)
         if reason is not None:
-            self.router.statustext(M.MAV_SEVERITY_WARNING, f"param refused: {reason}", peer)
+            self.router.statustext(M.MAV_SEVERITY_WARNING, f"refused {reason}", peer)
         else:
             self._dirty = True
         self.router.send(self._value_msg(index))  # the echo is the acknowledgement, to everyone
@@ -125,7 +125,11 @@ class ParamService:
     def _error(self, peer: Peer, name: str, index: int, code: int) -> None:
         self.router.send(
             M.MAVLink_param_error_message(
-                peer.sysid, peer.compid, name.encode("ascii", "replace")[:16], index & 0xFFFF, code
+                peer.sysid,
+                peer.compid,
+                name.encode("ascii", "replace")[:16],
+                index if -1 <= index <= 32767 else -1,
+                code,
             ),
             peer,
         )

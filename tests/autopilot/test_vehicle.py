@@ -1,0 +1,178 @@
+"""The vehicle on the real (noise-free) simulation: modes, arming, landed state, failsafes."""
+
+import math
+
+import numpy as np
+import pytest
+
+from autopilot.mavlink import modes as md
+from autopilot.vehicle import (
+    ACCEPTED,
+    DENIED,
+    IN_AIR,
+    ON_GROUND,
+    TEMPORARILY_REJECTED,
+    UNSUPPORTED,
+    ManualInput,
+    OffboardTarget,
+)
+
+from .conftest import run
+
+
+def sticks(vehicle, throttle, roll=0.0):
+    def apply(t):
+        vehicle.set_manual_input(ManualInput(roll, 0.0, 0.0, throttle, t))
+
+    return apply
+
+
+def hover_at_3m(vehicle):
+    vehicle.set_mode(md.ALTCTL)
+    run(vehicle, 0.2)
+    assert vehicle.arm().ok
+    run(vehicle, 2.5, sticks(vehicle, 1.0))  # full stick: climb at MPC_Z_VEL_MAX
+    run(vehicle, 2.0, sticks(vehicle, 0.5))
+
+
+def test_prearm_needs_an_aligned_estimate_then_arms(vehicle):
+    assert "attitude estimate not ready" in vehicle.prearm_failures()
+    assert vehicle.arm().result == DENIED
+    run(vehicle, 0.1)
+    assert vehicle.prearm_failures() == []
+    assert vehicle.arm().result == ACCEPTED and vehicle.armed
+    assert any("armed" in t for _, t in vehicle.events)
+
+
+def test_arming_is_refused_with_a_reason_without_a_controller(vehicle):
+    run(vehicle, 0.1)
+    vehicle.fc = None
+    vehicle.design_error = "test"
+    res = vehicle.arm(force=True)
+    assert res.result == DENIED and "controller unavailable" in res.text
+
+
+def test_altctl_climbs_at_the_stick_rate_then_holds_altitude(vehicle):
+    vehicle.set_mode(md.ALTCTL)
+    run(vehicle, 0.2)
+    assert vehicle.arm().ok
+    run(vehicle, 1.5, sticks(vehicle, 0.8))  # 0.6 of full deflection
+    run(vehicle, 1.0, sticks(vehicle, 0.8))
+    climb = -vehicle.sim.truth().velocity_ned_m_s[2]
+    assert climb == pytest.approx(0.6 * vehicle.store["MPC_Z_VEL_MAX"], abs=0.15)
+    run(vehicle, 3.0, sticks(vehicle, 0.5))
+    h0 = vehicle.sim.truth().altitude_m
+    run(vehicle, 3.0, sticks(vehicle, 0.5))
+    tr = vehicle.sim.truth()
+    assert abs(tr.altitude_m - h0) < 0.05
+    assert max(abs(math.degrees(a)) for a in tr.euler_rad[:2]) < 0.5
+    assert vehicle.landed_state == IN_AIR
+
+
+def test_estimator_follows_the_truth_in_flight_without_noise(vehicle):
+    hover_at_3m(vehicle)
+    worst_att, worst_alt, worst_climb = 0.0, 0.0, 0.0
+    prev = vehicle.sim.truth()
+
+    def check(t):
+        # vehicle.est was computed from the sensors read at the previous tick (prev)
+        nonlocal worst_att, worst_alt, worst_climb, prev
+        e = vehicle.est
+        d = np.asarray(e.euler_rad[:2]) - prev.euler_rad[:2]
+        worst_att = max(worst_att, float(np.max(np.abs(d))))
+        worst_alt = max(worst_alt, abs(-e.position_ned_m[2] - prev.altitude_m))
+        worst_climb = max(worst_climb, abs(e.velocity_ned_m_s[2] - prev.velocity_ned_m_s[2]))
+        # rolling manoeuvre (+-15 deg at 2 rad/s), yawing and climbing at once
+        vehicle.set_manual_input(ManualInput(0.6 * math.sin(2 * t), 0.0, 0.3, 0.75, t))
+        prev = vehicle.sim.truth()
+
+    run(vehicle, 4.0, check)
+    assert math.degrees(worst_att) < 0.3
+    assert worst_alt < 0.05
+    assert worst_climb < 0.05
+
+
+def test_offboard_roll_setpoint_is_reached_and_held(vehicle):
+    hover_at_3m(vehicle)
+    roll = math.radians(10)
+
+    def stream(t):
+        vehicle.set_offboard_target(
+            OffboardTarget((roll, 0.0, 0.0), None, (None, None, None), True, t)
+        )
+
+    stream(vehicle.time_s)
+    assert vehicle.set_mode(md.OFFBOARD).ok
+    run(vehicle, 5.0, stream)
+    phis = []
+    run(vehicle, 2.0, lambda t: (stream(t), phis.append(vehicle.sim.truth().euler_rad[0])))
+    assert max(abs(math.degrees(p - roll)) for p in phis) < 0.5
+
+
+def test_offboard_needs_setpoints_and_leaves_for_altctl_when_they_stop(vehicle):
+    hover_at_3m(vehicle)
+    assert vehicle.set_mode(md.OFFBOARD).result == TEMPORARILY_REJECTED
+    t0 = vehicle.time_s
+    vehicle.set_offboard_target(OffboardTarget((0.0, 0.0, 0.0), None, (None,) * 3, True, t0))
+    assert vehicle.set_mode(md.OFFBOARD).ok
+    run(vehicle, 0.4)
+    assert vehicle.mode is md.OFFBOARD
+    run(vehicle, 0.3)  # > COM_OF_LOSS_T since the last setpoint
+    assert vehicle.mode is md.ALTCTL and vehicle.failsafe == "offboard"
+    assert any("offboard setpoints lost" in t for _, t in vehicle.events)
+    h = vehicle.sim.truth().altitude_m
+    run(vehicle, 2.0)
+    assert abs(vehicle.sim.truth().altitude_m - h) < 0.2  # the safe mode holds altitude
+
+
+def test_landing_disarms_automatically(vehicle):
+    hover_at_3m(vehicle)
+    assert vehicle.disarm().result == DENIED  # in the air
+    run(vehicle, 6.0, sticks(vehicle, 0.0))  # full descent
+    assert vehicle.landed_state == ON_GROUND
+    run(vehicle, vehicle.store["COM_DISARM_LAND"] + 0.6, sticks(vehicle, 0.0))
+    assert not vehicle.armed
+    assert any("auto-disarmed after landing" in t for _, t in vehicle.events)
+
+
+def test_armed_without_takeoff_disarms_after_com_disarm_prflt(vehicle):
+    run(vehicle, 0.1)
+    vehicle.arm()
+    run(vehicle, vehicle.store["COM_DISARM_PRFLT"] - 0.5)
+    assert vehicle.armed
+    run(vehicle, 1.0)
+    assert not vehicle.armed
+
+
+def test_forced_disarm_in_the_air_stops_the_motors(vehicle):
+    hover_at_3m(vehicle)
+    assert vehicle.disarm(force=True).ok
+    run(vehicle, 0.5)
+    assert np.all(vehicle.sim.truth().rotor_speed_rad_s < 400)
+    assert vehicle.sim.truth().velocity_ned_m_s[2] > 1.0  # falling
+
+
+def test_auto_modes_are_refused_without_a_navigator(vehicle):
+    for m in (md.AUTO_TAKEOFF, md.AUTO_MISSION, md.POSCTL):
+        res = vehicle.set_mode(m)
+        assert res.result == UNSUPPORTED and "navigator" in res.text
+    assert vehicle.mode is md.STABILIZED
+
+
+def test_controller_parameters_apply_when_disarmed_and_are_refused_armed(vehicle):
+    old = vehicle.fc
+    assert vehicle.store.set("CTL_TYPE", 1) is None
+    assert vehicle.fc is not old and vehicle.controller_name == "arst"
+    run(vehicle, 0.1)
+    vehicle.arm()
+    reason = vehicle.store.set("CTL_POLE_SLOW", 5)
+    assert reason is not None and "disarmed" in reason
+
+
+def test_sim_parameters_act_on_the_running_simulation(vehicle):
+    s = vehicle.store
+    s.set("SIM_MOT2_EFF", 0.0)
+    s.set("SIM_WIND_N", 5.0)
+    assert vehicle.sim.motor_efficiency()[1] == 0.0
+    run(vehicle, 0.1)
+    assert vehicle.sim.truth().wind_ned_m_s[0] == pytest.approx(5.0)
