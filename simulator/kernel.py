@@ -59,6 +59,12 @@ from simulator.layout import (
     P_G,
     P_GYRO,
     P_IND,
+    P_INV_IX,
+    P_INV_IY,
+    P_INV_IZ,
+    P_INV_JR,
+    P_INV_MASS,
+    P_INV_SERVO_TAU,
     P_IX,
     P_IY,
     P_IZ,
@@ -71,7 +77,6 @@ from simulator.layout import (
     P_MODE,
     P_RES,
     P_SERVO_LIM,
-    P_SERVO_TAU,
     P_WMAX,
     U_ALPHA_CMD,
     U_EFF0,
@@ -125,24 +130,30 @@ D3 = 1.0
 # curve of a LiCoO2 pouch cell: steep knee below 10 %, plateau 3.7-3.9 V, 4.20 V full).
 OCV_SOC = np.array([0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0])
 OCV_CELL_V = np.array([3.27, 3.61, 3.69, 3.73, 3.77, 3.79, 3.82, 3.87, 3.92, 3.97, 4.06, 4.20])
+# The same piecewise-linear curve on a uniform 0.05 grid (every breakpoint above is on it), so
+# the hot path looks it up in O(1) instead of np.interp's search (which cost ~25 % of a step).
+_OCV_N = 20
+OCV_UNIFORM_V = np.interp(np.linspace(0.0, 1.0, _OCV_N + 1), OCV_SOC, OCV_CELL_V)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def state_of_charge(x, p):
     """Remaining charge fraction 0..1 from the charge drawn so far."""
     s = 1.0 - x[X_BQ] / p[P_CAP_C]
     return min(max(s, 0.0), 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def terminal_voltage(x, p):
     """Battery terminal voltage [V]: OCV(SoC) - polarisation - R0 * last current."""
-    ocv = p[P_CELLS] * np.interp(state_of_charge(x, p), OCV_SOC, OCV_CELL_V)
+    f = state_of_charge(x, p) * _OCV_N
+    k = min(int(f), _OCV_N - 1)
+    ocv = p[P_CELLS] * (OCV_UNIFORM_V[k] + (f - k) * (OCV_UNIFORM_V[k + 1] - OCV_UNIFORM_V[k]))
     v = ocv - x[X_BV1] - p[P_BR0] * x[X_BI]
     return max(v, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def esc_voltage(p, w_ref, w, eff, v_batt):
     """ESC output voltage [V] for a commanded rotor speed w_ref [rad/s] at speed w [rad/s].
 
@@ -157,7 +168,7 @@ def esc_voltage(p, w_ref, w, eff, v_batt):
     return min(max(v, 0.0), v_batt)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rotation(x, rm):
     """Rotation matrix body -> NED from the (normalised) quaternion in x, into rm (3x3)."""
     w = x[X_QW]
@@ -175,7 +186,7 @@ def _rotation(x, rm):
     rm[2, 2] = 1.0 - 2.0 * (a * a + b * b)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def body_force(x, u, p, fb):
     """Rotor thrust force on the frame, body FRD [N], into fb (3); returns nothing."""
     kf = p[P_KF]
@@ -192,16 +203,29 @@ def body_force(x, u, p, fb):
     fb[2] = -(t1 + t2 + t3 * ca)
 
 
-@njit(cache=True)
-def rhs(x, u, p, vm, v_batt, i_fixed, fast, rm, dx):
+@njit(cache=True, error_model="numpy")
+def _sincos_near(a, a0, s0, c0):
+    """(sin a, cos a) from the known (s0, c0) = (sin a0, cos a0): angle addition with a
+    Taylor series of the small increment (error < 1e-13 for |a - a0| < 0.05 rad, the most the
+    servo moves in one 1 ms substep), exact trig otherwise. Saves 8 trig calls per step."""
+    d = a - a0
+    if abs(d) > 0.05:
+        return math.sin(a), math.cos(a)
+    d2 = d * d
+    sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)))
+    cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)))
+    return s0 * cd + c0 * sd, c0 * cd - s0 * sd
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def rhs(x, u, p, vm, v_batt, i_fixed, fast, dx, a0=0.0, s0=0.0, c0=1.0):
     """Time derivative of the state x, into dx.
 
     vm: ESC voltages [V] held over the substep (fast mode); in reference mode (fast = False)
     the ESC is re-evaluated here from the stage's rotor speed and v_batt.
     i_fixed: motor currents [A] to use in fast mode (the exact substep mean); ignored otherwise.
-    rm: 3x3 scratch for the rotation matrix.
+    a0, s0, c0: a nearby tail angle [rad] and its sine and cosine (see _sincos_near).
     """
-    m = p[P_MASS]
     ix = p[P_IX]
     iy = p[P_IY]
     iz = p[P_IZ]
@@ -210,38 +234,30 @@ def rhs(x, u, p, vm, v_batt, i_fixed, fast, rm, dx):
     kf = p[P_KF]
     km = p[P_KM]
     jr = p[P_JR]
+    ijr = p[P_INV_JR]
     kt = p[P_KT]
     beta = p[P_BETA]
 
-    for k in range(NX):
-        dx[k] = 0.0
-
-    # --- quaternion: normalise on the fly so RK4 stages stay on the unit sphere
+    # --- attitude: RK4 stages leave |q| slightly off 1; the rotation of q/|q| is the matrix
+    # below with 2 replaced by 2/|q|^2 (no square root needed)
     qw = x[X_QW]
     qx = x[X_QX]
     qy = x[X_QY]
     qz = x[X_QZ]
-    qn = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    qw *= qn
-    qx *= qn
-    qy *= qn
-    qz *= qn
-    rm[0, 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
-    rm[0, 1] = 2.0 * (qx * qy - qw * qz)
-    rm[0, 2] = 2.0 * (qx * qz + qw * qy)
-    rm[1, 0] = 2.0 * (qx * qy + qw * qz)
-    rm[1, 1] = 1.0 - 2.0 * (qx * qx + qz * qz)
-    rm[1, 2] = 2.0 * (qy * qz - qw * qx)
-    rm[2, 0] = 2.0 * (qx * qz - qw * qy)
-    rm[2, 1] = 2.0 * (qy * qz + qw * qx)
-    rm[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
+    s2 = 2.0 / (qw * qw + qx * qx + qy * qy + qz * qz)
+    # only the columns that multiply the body force are needed (fbx = 0): r.1 and r.2
+    r01 = s2 * (qx * qy - qw * qz)
+    r02 = s2 * (qx * qz + qw * qy)
+    r11 = 1.0 - s2 * (qx * qx + qz * qz)
+    r12 = s2 * (qy * qz - qw * qx)
+    r21 = s2 * (qy * qz + qw * qx)
+    r22 = 1.0 - s2 * (qx * qx + qy * qy)
 
     pr = x[X_P]
     qr = x[X_Q]
     rr = x[X_R]
     alpha = x[X_ALPHA]
-    sa = math.sin(alpha)
-    ca = math.cos(alpha)
+    sa, ca = _sincos_near(alpha, a0, s0, c0)
 
     # --- motors
     w1 = x[X_W0]
@@ -254,6 +270,9 @@ def rhs(x, u, p, vm, v_batt, i_fixed, fast, rm, dx):
         c1 = i_fixed[0]
         c2 = i_fixed[1]
         c3 = i_fixed[2]
+        dx[X_I0] = 0.0
+        dx[X_I0 + 1] = 0.0
+        dx[X_I0 + 2] = 0.0
     else:
         c1 = x[X_I0]
         c2 = x[X_I0 + 1]
@@ -272,9 +291,9 @@ def rhs(x, u, p, vm, v_batt, i_fixed, fast, rm, dx):
     tm1 = kt * c1 - beta * w1  # stator -> rotor torque about the spin vector [N m]
     tm2 = kt * c2 - beta * w2
     tm3 = kt * c3 - beta * w3
-    dx[X_W0] = (tm1 - e1 * km * w1 * abs(w1)) / jr
-    dx[X_W0 + 1] = (tm2 - e2 * km * w2 * abs(w2)) / jr
-    dx[X_W0 + 2] = (tm3 - e3 * km * w3 * abs(w3)) / jr
+    dx[X_W0] = (tm1 - e1 * km * w1 * abs(w1)) * ijr
+    dx[X_W0 + 1] = (tm2 - e2 * km * w2 * abs(w2)) * ijr
+    dx[X_W0 + 2] = (tm3 - e3 * km * w3 * abs(w3)) * ijr
     dx[X_TH0] = w1
     dx[X_TH0 + 1] = w2
     dx[X_TH0 + 2] = w3
@@ -285,26 +304,26 @@ def rhs(x, u, p, vm, v_batt, i_fixed, fast, rm, dx):
     else:
         lim = p[P_SERVO_LIM]
         cmd = min(max(u[U_ALPHA_CMD], -lim), lim)
-        dalpha = (cmd - alpha) / p[P_SERVO_TAU]
+        dalpha = (cmd - alpha) * p[P_INV_SERVO_TAU]
     dx[X_ALPHA] = dalpha
 
     # --- forces
     t1 = e1 * kf * w1 * abs(w1)
     t2 = e2 * kf * w2 * abs(w2)
     t3 = e3 * kf * w3 * abs(w3)
-    fbx = 0.0
-    fby = t3 * sa
+    fby = t3 * sa  # body force (0, fby, fbz): the rotors push along the body y-z plane only
     fbz = -(t1 + t2 + t3 * ca)
     cd = p[P_DRAG]
-    fn = rm[0, 0] * fbx + rm[0, 1] * fby + rm[0, 2] * fbz - cd * (x[X_VN] - u[U_WIND_N])
-    fe = rm[1, 0] * fbx + rm[1, 1] * fby + rm[1, 2] * fbz - cd * (x[X_VE] - u[U_WIND_E])
-    fd = rm[2, 0] * fbx + rm[2, 1] * fby + rm[2, 2] * fbz - cd * (x[X_VD] - u[U_WIND_D])
+    fn = r01 * fby + r02 * fbz - cd * (x[X_VN] - u[U_WIND_N])
+    fe = r11 * fby + r12 * fbz - cd * (x[X_VE] - u[U_WIND_E])
+    fd = r21 * fby + r22 * fbz - cd * (x[X_VD] - u[U_WIND_D])
     dx[X_PN] = x[X_VN]
     dx[X_PE] = x[X_VE]
     dx[X_PD] = x[X_VD]
-    dx[X_VN] = fn / m
-    dx[X_VE] = fe / m
-    dx[X_VD] = fd / m + p[P_G]
+    im = p[P_INV_MASS]
+    dx[X_VN] = fn * im
+    dx[X_VE] = fe * im
+    dx[X_VD] = fd * im + p[P_G]
 
     # --- moments, body FRD [N m]
     # thrust: r1 = (l/2, -b, 0), r2 = (l/2, b, 0), r3 = (-l, 0, 0)
@@ -331,9 +350,9 @@ def rhs(x, u, p, vm, v_batt, i_fixed, fast, rm, dx):
         my -= g3 * ca
         mz -= g3 * sa
     # Euler's equations (Ixz = 0)
-    dx[X_P] = (mx - (iz - iy) * qr * rr) / ix
-    dx[X_Q] = (my - (ix - iz) * rr * pr) / iy
-    dx[X_R] = (mz - (iy - ix) * pr * qr) / iz
+    dx[X_P] = (mx - (iz - iy) * qr * rr) * p[P_INV_IX]
+    dx[X_Q] = (my - (ix - iz) * rr * pr) * p[P_INV_IY]
+    dx[X_R] = (mz - (iy - ix) * pr * qr) * p[P_INV_IZ]
 
     # --- quaternion kinematics q_dot = 0.5 q (x) (0, omega)
     dx[X_QW] = 0.5 * (-qx * pr - qy * qr - qz * rr)
@@ -341,8 +360,14 @@ def rhs(x, u, p, vm, v_batt, i_fixed, fast, rm, dx):
     dx[X_QY] = 0.5 * (qw * qr + qz * pr - qx * rr)
     dx[X_QZ] = 0.5 * (qw * rr + qx * qr - qy * pr)
 
+    # held over the substep, advanced outside the RK4 (battery exactly, contact by constraint)
+    dx[X_BQ] = 0.0
+    dx[X_BV1] = 0.0
+    dx[X_BI] = 0.0
+    dx[X_GROUND] = 0.0
 
-@njit(cache=True)
+
+@njit(cache=True, error_model="numpy")
 def _ground_contact(x, u, p, rm):
     """Enforce the ground plane (down = 0) after a substep; update the contact flag.
 
@@ -388,10 +413,20 @@ def _ground_contact(x, u, p, rm):
             x[X_VD] = 0.0
 
 
-@njit(cache=True)
-def substep(x, u, p, dt, k1, k2, k3, k4, xt, vm, ifix, rm):
-    """Advance x in place by one physics step dt [s]. k1..k4, xt (NX), vm, ifix (3), rm (3x3)
-    are scratch arrays."""
+@njit(cache=True, error_model="numpy")
+def step_constants(p, dt, c):
+    """Per-(params, dt) constants of substep, into c (3): exp(-R dt/L), the exact mean-current
+    factor (1 - exp(-R dt/L)) / (R dt/L), and the battery RC decay exp(-dt/(R1 C1))."""
+    a = p[P_RES] * dt / p[P_IND]
+    c[0] = math.exp(-a)
+    c[1] = (1.0 - c[0]) / a
+    c[2] = math.exp(-dt / (p[P_BR1] * p[P_BC1]))
+
+
+@njit(cache=True, error_model="numpy")
+def substep(x, u, p, dt, c, k1, k2, k3, k4, xt, vm, ifix, rm):
+    """Advance x in place by one physics step dt [s]. c: step_constants(p, dt); k1..k4, xt
+    (NX), vm, ifix (3), rm (3x3) are scratch arrays."""
     vb = terminal_voltage(x, p)
     for k in range(3):
         vm[k] = esc_voltage(p, u[U_WREF0 + k], x[X_W0 + k], u[U_EFF0 + k], vb)
@@ -401,9 +436,8 @@ def substep(x, u, p, dt, k1, k2, k3, k4, xt, vm, ifix, rm):
     i_new2 = 0.0
     if fast:
         res = p[P_RES]
-        a = res * dt / p[P_IND]
-        ea = math.exp(-a)
-        mean_fac = (1.0 - ea) / a
+        ea = c[0]
+        mean_fac = c[1]
         for k in range(3):
             if u[U_EFF0 + k] <= 0.0:
                 ifix[k] = 0.0
@@ -424,16 +458,19 @@ def substep(x, u, p, dt, k1, k2, k3, k4, xt, vm, ifix, rm):
             ifix[k] = x[X_I0 + k]
 
     # classic RK4 over the state (currents frozen at their substep mean in fast mode)
-    rhs(x, u, p, vm, vb, ifix, fast, rm, k1)
+    a0 = x[X_ALPHA]
+    s0 = math.sin(a0)
+    c0 = math.cos(a0)
+    rhs(x, u, p, vm, vb, ifix, fast, k1, a0, s0, c0)
     for j in range(NX):
         xt[j] = x[j] + 0.5 * dt * k1[j]
-    rhs(xt, u, p, vm, vb, ifix, fast, rm, k2)
+    rhs(xt, u, p, vm, vb, ifix, fast, k2, a0, s0, c0)
     for j in range(NX):
         xt[j] = x[j] + 0.5 * dt * k2[j]
-    rhs(xt, u, p, vm, vb, ifix, fast, rm, k3)
+    rhs(xt, u, p, vm, vb, ifix, fast, k3, a0, s0, c0)
     for j in range(NX):
         xt[j] = x[j] + dt * k3[j]
-    rhs(xt, u, p, vm, vb, ifix, fast, rm, k4)
+    rhs(xt, u, p, vm, vb, ifix, fast, k4, a0, s0, c0)
     for j in range(NX):
         x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
@@ -458,8 +495,7 @@ def substep(x, u, p, dt, k1, k2, k3, k4, xt, vm, ifix, rm):
     if vb > 0.5:
         ib += power / vb
     x[X_BQ] += ib * dt
-    tau1 = p[P_BR1] * p[P_BC1]
-    e1 = math.exp(-dt / tau1)
+    e1 = c[2]
     x[X_BV1] = x[X_BV1] * e1 + p[P_BR1] * ib * (1.0 - e1)
     x[X_BI] = ib
 
@@ -470,13 +506,18 @@ def substep(x, u, p, dt, k1, k2, k3, k4, xt, vm, ifix, rm):
     x[X_QY] *= qn
     x[X_QZ] *= qn
     for k in range(3):
-        x[X_TH0 + k] = x[X_TH0 + k] % TWO_PI
+        th = x[X_TH0 + k]
+        if th >= TWO_PI or th < 0.0:
+            x[X_TH0 + k] = th % TWO_PI
     if u[U_SERVO_STUCK] > 0.5:
         x[X_ALPHA] = u[U_SERVO_STUCK_RAD]
-    _ground_contact(x, u, p, rm)
+    if x[X_PD] >= 0.0:
+        _ground_contact(x, u, p, rm)
+    else:
+        x[X_GROUND] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance(x, u, p, dt, n):
     """Advance one vehicle's state x in place by n physics steps of dt [s]."""
     k1 = np.empty(NX)
@@ -487,11 +528,13 @@ def advance(x, u, p, dt, n):
     vm = np.empty(3)
     ifix = np.empty(3)
     rm = np.empty((3, 3))
+    c = np.empty(3)
+    step_constants(p, dt, c)
     for _ in range(n):
-        substep(x, u, p, dt, k1, k2, k3, k4, xt, vm, ifix, rm)
+        substep(x, u, p, dt, c, k1, k2, k3, k4, xt, vm, ifix, rm)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance_batch(xs, us, ps, dt, n):
     """Advance N vehicles in place: xs (N, NX), us (N, NU), ps (N, NP); n steps of dt [s].
 
@@ -505,15 +548,17 @@ def advance_batch(xs, us, ps, dt, n):
     vm = np.empty(3)
     ifix = np.empty(3)
     rm = np.empty((3, 3))
+    c = np.empty(3)
     for v in range(xs.shape[0]):
         x = xs[v]
         u = us[v]
         p = ps[v]
+        step_constants(p, dt, c)
         for _ in range(n):
-            substep(x, u, p, dt, k1, k2, k3, k4, xt, vm, ifix, rm)
+            substep(x, u, p, dt, c, k1, k2, k3, k4, xt, vm, ifix, rm)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def outputs(x, u, p, y):
     """Derived quantities for Truth and the sensors, into y (NY)."""
     rm = np.empty((3, 3))
@@ -551,12 +596,12 @@ def outputs(x, u, p, y):
         y[Y_VM0 + k] = esc_voltage(p, u[U_WREF0 + k], x[X_W0 + k], u[U_EFF0 + k], vb)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def derivative(x, u, p, dx):
     """The reference-mode time derivative of x at its current value (for tests and trim
     checks): ESC evaluated from x, currents from the state."""
-    rm = np.empty((3, 3))
     vm = np.empty(3)
     ifix = np.empty(3)
     vb = terminal_voltage(x, p)
-    rhs(x, u, p, vm, vb, ifix, False, rm, dx)
+    a = x[X_ALPHA]
+    rhs(x, u, p, vm, vb, ifix, False, dx, a, math.sin(a), math.cos(a))

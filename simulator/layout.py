@@ -81,7 +81,14 @@ P_BR1 = 24  # battery polarisation resistance [ohm]
 P_BC1 = 25  # battery polarisation capacitance [F]
 P_AVIONICS_A = 26  # constant avionics draw [A]
 P_MODE = 27  # integrator: 0.0 = fast (exact current, RK4 body), 1.0 = full RK4 reference
-NP = 28
+# reciprocals packed once (the step multiplies instead of dividing); pack() keeps them in sync
+P_INV_MASS = 28  # 1 / mass [1/kg]
+P_INV_IX = 29  # 1 / Ix [1/(kg m^2)]
+P_INV_IY = 30
+P_INV_IZ = 31
+P_INV_JR = 32  # 1 / Jr
+P_INV_SERVO_TAU = 33  # 1 / servo tau [1/s]
+NP = 34
 
 # ---------------------------------------------------------------------------------------------
 # Output vector y (derived quantities the kernel computes for Truth and the sensors)

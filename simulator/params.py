@@ -410,4 +410,16 @@ def pack(p: SimParams) -> np.ndarray:
     a[L.P_BC1] = b.c1_f
     a[L.P_AVIONICS_A] = b.avionics_current_a
     a[L.P_MODE] = L.MODE_RK4 if p.integrator == "rk4" else L.MODE_FAST
+    return with_reciprocals(a)
+
+
+def with_reciprocals(a: np.ndarray) -> np.ndarray:
+    """Fill the packed reciprocal slots (P_INV_*) from their sources, in place; returns a.
+    Call it after editing a packed vector by hand."""
+    a[L.P_INV_MASS] = 1.0 / a[L.P_MASS]
+    a[L.P_INV_IX] = 1.0 / a[L.P_IX]
+    a[L.P_INV_IY] = 1.0 / a[L.P_IY]
+    a[L.P_INV_IZ] = 1.0 / a[L.P_IZ]
+    a[L.P_INV_JR] = 1.0 / a[L.P_JR]
+    a[L.P_INV_SERVO_TAU] = 1.0 / a[L.P_SERVO_TAU]
     return a

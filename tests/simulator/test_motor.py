@@ -11,7 +11,7 @@ import pytest
 from simulator import Simulation, hover_trim, load_params
 from simulator import layout as L
 from simulator.kernel import advance
-from simulator.params import pack
+from simulator.params import pack, with_reciprocals
 
 from .conftest import hovering, inputs
 
@@ -50,6 +50,7 @@ def test_current_follows_the_exact_electrical_exponential_on_a_locked_rotor():
     for dt in (1e-4, 1e-3):
         pk = pack(p)
         pk[L.P_JR] = 1e9  # locked rotor: w stays 0, no back-EMF
+        with_reciprocals(pk)
         x = np.zeros(L.NX)
         x[L.X_QW] = 1.0
         x[L.X_PD] = -10.0
