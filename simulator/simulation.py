@@ -33,7 +33,9 @@ class Truth:
     Frames: body FRD, world NED from the ground origin. Units in the names; thrust_n includes
     motor effectiveness; battery_remaining is 0..1; on_ground is True while resting on the
     ground plane. Extra fields beyond the contract: time_s, motor_voltage_v (3) [V],
-    specific_force_body_m_s2 (3), wind_ned_m_s (3).
+    specific_force_body_m_s2 (3) [m/s^2], wind_ned_m_s (3) [m/s], rotor_angle_rad (3)
+    [rad, mechanical], motor_erpm (3) (electrical rpm = pole pairs x rpm, what ESC telemetry
+    reports).
     """
 
     time_s: float
@@ -54,6 +56,8 @@ class Truth:
     on_ground: bool
     specific_force_body_m_s2: np.ndarray
     wind_ned_m_s: np.ndarray
+    rotor_angle_rad: np.ndarray
+    motor_erpm: np.ndarray
 
     @property
     def altitude_m(self) -> float:
@@ -137,6 +141,8 @@ class Simulation:
     def __init__(self, params: SimParams, seed: int = 0, noise: bool = True) -> None:
         if not isinstance(params, SimParams):
             raise TypeError(f"params: expected SimParams, got {type(params).__name__}")
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
         self.params = params
         self._p = pack(params)
         self._dt = params.physics_dt_s
@@ -276,6 +282,9 @@ class Simulation:
             on_ground=bool(x[L.X_GROUND] > 0.5),
             specific_force_body_m_s2=y[L.Y_FSB_X : L.Y_FSB_Z + 1].copy(),
             wind_ned_m_s=self._u[L.U_WIND_N : L.U_WIND_D + 1].copy(),
+            rotor_angle_rad=x[L.X_TH0 : L.X_TH0 + 3].copy(),
+            motor_erpm=x[L.X_W0 : L.X_W0 + 3]
+            * (self.params.motor.pole_pairs * 60.0 / (2 * math.pi)),
         )
 
     def sensors(self) -> SensorSample:

@@ -225,3 +225,34 @@ def test_bad_inputs_are_refused_and_leave_the_state_untouched(realistic, call, m
         call(sim)
     np.testing.assert_array_equal(sim.state_vector(), before)
     assert sim.time_s == 0.0
+
+
+def test_a_diverging_step_is_rolled_back_with_a_clear_error(realistic):
+    from simulator import SimulationDiverged
+
+    sim = hovering(realistic)
+    sim.set_disturbance_torque((1e308, 1e308, 0.0))
+    before = sim.state_vector()
+    with pytest.raises(SimulationDiverged, match="rolled back"):
+        for _ in range(100):
+            before = sim.state_vector()
+            sim.step(hover_trim(realistic).w_rad_s, 0.0, 0.01)
+    np.testing.assert_array_equal(sim.state_vector(), before)
+    assert np.all(np.isfinite(sim.state_vector()))
+
+
+def test_bad_construction_is_refused(realistic):
+    with pytest.raises(TypeError, match="SimParams"):
+        Simulation({"mass_kg": 1.0})  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="seed"):
+        Simulation(realistic, seed=-1)
+
+
+def test_rotor_angle_and_electrical_rpm(realistic):
+    sim = hovering(realistic)
+    t = hover_trim(realistic)
+    sim.step(t.w_rad_s, t.alpha_rad, 0.01)
+    tr = sim.truth()
+    np.testing.assert_allclose(tr.rotor_angle_rad, (t.w_rad_s * 0.01) % (2 * math.pi), rtol=1e-6)
+    rpm = t.w_rad_s * 60 / (2 * math.pi)
+    np.testing.assert_allclose(tr.motor_erpm, rpm * realistic.motor.pole_pairs, rtol=1e-6)
