@@ -62,6 +62,10 @@ class Scenario:
     """(time [s], body torque [N m]) switched on as a step."""
     roll_step: tuple[float, float] | None = None
     """(time [s], roll target [deg]) from that time on."""
+    design_overrides: dict = field(default_factory=dict)
+    """ControlDesign fields to change (ablations), e.g. {"fuzzy": "off"}."""
+    flight_options: dict = field(default_factory=dict)
+    """FlightControl keyword options (ablations), e.g. {"decouple": False}."""
     measurement: str = "truth"
     """"truth": exact state (noise-free sensors, ideal estimator); "estimator": noisy sensors
     through autopilot.estimator."""
@@ -88,7 +92,14 @@ SCENARIOS: dict[str, Callable[[], Scenario]] = {
     ),
     "realistic": lambda: Scenario(
         "realistic",
-        "realistic preset (0.9 kg, real inertia), 100 Hz control, noisy sensors + estimator",
+        "realistic preset (0.9 kg, real inertia), 100 Hz control, same initial state",
+        preset="realistic",
+        ts_s=0.01,
+    ),
+    "sensors": lambda: Scenario(
+        "sensors",
+        "realistic scenario seen through noisy, biased sensors and the runtime's estimator "
+        "(autopilot/estimator.py), as the emulator flies",
         preset="realistic",
         ts_s=0.01,
         measurement="estimator",
@@ -134,8 +145,10 @@ def simulate(sc: Scenario, controller: str, progress: Callable[[float], None] | 
     t_wall = time.perf_counter()
     nominal = load_params(sc.preset)
     plant = load_params(sc.preset, overrides=sc.overrides) if sc.overrides else nominal
-    design = ControlDesign.from_sim_params(nominal, ts_s=sc.ts_s)
-    fc = FlightControl(design, Geometry.from_sim_params(nominal), controller=controller)
+    design = ControlDesign.from_sim_params(nominal, ts_s=sc.ts_s, **sc.design_overrides)
+    fc = FlightControl(
+        design, Geometry.from_sim_params(nominal), controller=controller, **sc.flight_options
+    )
     noise = sc.measurement == "estimator"
     sim = Simulation(plant, seed=sc.seed, noise=noise)
     e0 = tuple(math.radians(v) for v in sc.euler0_deg)
@@ -146,7 +159,10 @@ def simulate(sc: Scenario, controller: str, progress: Callable[[float], None] | 
         on_ground=False,
         motors_at_hover=True,
     )
-    est = Estimator(gravity_m_s2=plant.gravity_m_s2) if noise else None
+    est = None
+    if noise:
+        mag = plant.sensors.mag_field_ned_gauss
+        est = Estimator(gravity_m_s2=plant.gravity_m_s2, declination_rad=math.atan2(mag[1], mag[0]))
 
     def measure() -> Measurement:
         if est is None:
@@ -336,7 +352,7 @@ def run_metrics(run: Run) -> list[dict]:
             after = t >= sc.disturbance[0]
             rec["disturbance_peak"] = float(np.max(np.abs(y[after] - target)))
             rec["e_ss_end"] = float(np.mean(np.abs(y[t >= t[-1] - 0.5] - target)))
-        if s in ("phi", "theta", "psi"):
+        if s in ("phi", "theta", "psi") and m["d0"] != 0.0:
             rec["meets_claim"] = bool(
                 m["settling_s"] is not None
                 and m["settling_s"] <= CLAIM["settling_s"]

@@ -1,0 +1,150 @@
+"""trirotor-paper end to end: run the scenarios, read the JSON it writes, check the claims.
+
+The paper's claim (F-Hybrid: 2 % settling <= 1.5 s, overshoot <= 1 %, e_ss <= 0.01 deg) is
+checked axis by axis as measured; where it does not hold at the paper's Ts = 0.2 s, the
+bounds below are the measured figures docs/CONTROL.md reports, so that a regression shows.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from autopilot import paper
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    assert (
+        paper.main(
+            [
+                "--out",
+                str(out),
+                "--scenario",
+                "paper",
+                "--scenario",
+                "realistic",
+                "--scenario",
+                "robust",
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
+    data = json.loads((out / "metrics.json").read_text())
+    recs = {(r["scenario"], r["controller"], r["signal"]): r for r in data["records"]}
+    return out, data, recs
+
+
+def test_json_has_one_record_per_scenario_controller_signal(results):
+    _, data, recs = results
+    assert len(data["records"]) == 3 * 2 * 5 == len(recs)
+    for r in data["records"]:
+        for k in (
+            "settling_s",
+            "rise_s",
+            "overshoot_pct",
+            "e_ss",
+            "iae",
+            "itae",
+            "ise",
+            "u_max_L_nm",
+            "u_int_sq",
+            "saturated_pct",
+            "unit",
+        ):
+            assert k in r
+    assert data["claim"] == {"settling_s": 1.5, "overshoot_pct": 1.0, "e_ss": 0.01}
+
+
+def test_paper_scenario_roll_meets_the_claim(results):
+    r = results[2][("paper", "fhybrid", "phi")]
+    assert r["settling_s"] <= 1.5 and r["overshoot_pct"] <= 1.0 and r["e_ss"] <= 0.01
+    assert r["meets_claim"] is True
+
+
+def test_paper_scenario_pitch_and_yaw_as_reported(results):
+    recs = results[2]
+    th, ps = recs[("paper", "fhybrid", "theta")], recs[("paper", "fhybrid", "psi")]
+    # pitch settles within the claim with zero steady-state error; its overshoot (the tail's
+    # yaw-pitch coupling at Ts = 0.2 s) is just over 1 %
+    assert th["settling_s"] <= 1.5 and th["e_ss"] <= 0.01
+    assert 1.0 < th["overshoot_pct"] < 2.5
+    # yaw: the MIT layer slows the tail of the response (nominal RST alone: 1.1 s)
+    assert ps["settling_s"] < 2.5 and ps["overshoot_pct"] < 4.0 and ps["e_ss"] <= 0.01
+    for r in (th, ps):
+        assert r["meets_claim"] is False
+    # altitude is held: no initial deviation, millimetres of excursion
+    assert recs[("paper", "fhybrid", "h")]["peak_abs"] < 0.02
+
+
+def test_realistic_100hz_meets_the_claim_and_beats_arst(results):
+    recs = results[2]
+    for ax in ("phi", "theta", "psi"):
+        fh, ar = recs[("realistic", "fhybrid", ax)], recs[("realistic", "arst", ax)]
+        assert fh["meets_claim"] is True, ax
+        assert fh["settling_s"] < ar["settling_s"], ax
+
+
+def test_robust_fhybrid_stays_bounded_where_arst_diverges(results):
+    recs = results[2]
+    for ax in ("phi", "theta", "psi"):
+        fh, ar = recs[("robust", "fhybrid", ax)], recs[("robust", "arst", ax)]
+        assert fh["peak_abs"] < 5.0 and fh["disturbance_peak"] < 2.0
+        assert ar["disturbance_peak"] > 10 * fh["disturbance_peak"]
+    for ax in ("phi", "theta"):
+        fh, ar = recs[("robust", "fhybrid", ax)], recs[("robust", "arst", ax)]
+        assert fh["settling_s"] is not None and ar["settling_s"] is None
+
+
+def test_markdown_and_csv_written(results):
+    out = results[0]
+    md = (out / "metrics.md").read_text()
+    assert "## paper" in md and "| F-Hybrid | phi [deg] |" in md
+    rows = list(csv.DictReader(open(out / "metrics.csv")))
+    assert len(rows) == 30
+    series = list(csv.DictReader(open(out / "paper" / "fhybrid.csv")))
+    assert abs(float(series[0]["phi_deg"]) - 2.5) < 1e-9
+    assert float(series[-1]["t_s"]) == pytest.approx(5.0)
+
+
+def test_figures_are_png(tmp_path):
+    paper.reproduce(tmp_path, ["tracking"], figures=True, stream=open("/dev/null", "w"))
+    names = sorted(p.name for p in (tmp_path / "tracking").glob("*.png"))
+    assert names == [
+        "fig09_commands.png",
+        "fig10_height.png",
+        "fig11_euler.png",
+        "fig12_rates.png",
+        "fig13_velocity.png",
+        "fig_internals.png",
+    ]
+    for n in names:
+        assert (tmp_path / "tracking" / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_metric_definitions():
+    import numpy as np
+
+    t = np.linspace(0, 5, 1001)
+    y = 2.0 * np.exp(-3 * t) * np.cos(2 * t)
+    m = paper.signal_metrics(t, y, 0.0, 0.0)
+    assert m["d0"] == 2.0
+    outside = t[np.abs(y) > 0.04]
+    assert m["settling_s"] == pytest.approx(outside[-1] + 0.005, abs=1e-9)
+    assert m["overshoot_pct"] == pytest.approx(-y.min() / 2.0 * 100, rel=1e-9)
+    assert m["iae"] == pytest.approx(np.sum(np.abs(y[1:]) * 0.005), rel=1e-9)
+    never = paper.signal_metrics(t, np.ones_like(t), 0.0, 0.0)
+    assert never["settling_s"] is None and never["overshoot_pct"] == 0.0
+
+
+def test_bad_output_dir_refused(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert (
+        paper.main(["--out", str(blocker / "sub"), "--scenario", "tracking", "--no-figures"]) == 1
+    )
+    assert "cannot write" in capsys.readouterr().err
