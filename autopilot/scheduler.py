@@ -82,8 +82,10 @@ class Scheduler:
         poll: Callable[[], int] | None = None,
         fds: Callable[[], list[int]] | None = None,
         wall: Callable[[], float] = time.perf_counter,
+        sleep: Callable[[float], None] = time.sleep,
     ) -> None:
-        """``poll()`` reads every link (non-blocking); ``fds()`` lists what to wait on."""
+        """``poll()`` reads every link (non-blocking); ``fds()`` lists what to wait on;
+        ``wall``/``sleep`` are the wall clock (tests inject a fake one)."""
         if not (math.isfinite(base_dt_s) and base_dt_s > 0):
             raise ValueError(f"base tick must be a positive time, got {base_dt_s}")
         if speedup is not None and not (math.isfinite(speedup) and speedup > 0):
@@ -93,6 +95,7 @@ class Scheduler:
         self.poll = poll or (lambda: 0)
         self.fds = fds or (lambda: [])
         self.wall = wall
+        self.sleep = sleep
         self.tasks: list[Task] = []
         self.dynamic: list[DynamicTask] = []
         self.k = 0
@@ -197,7 +200,7 @@ class Scheduler:
                             polled = True
                             st.busy_s += wall() - b0
                     else:
-                        time.sleep(remaining)
+                        self.sleep(remaining)
                 lateness = now - deadline
                 if lateness > REANCHOR_S:
                     self._wall0 += lateness
