@@ -105,7 +105,7 @@ def test_positions_are_consistent_with_home(tele, vehicle):
 
 def test_sys_status_health_is_honest(tele, vehicle):
     run(vehicle, 0.1)
-    present, enabled, health = tele.sensor_bits()
+    present, _enabled, health = tele.sensor_bits()
     ok = (
         M.MAV_SYS_STATUS_SENSOR_3D_GYRO
         | M.MAV_SYS_STATUS_SENSOR_GPS
