@@ -35,7 +35,9 @@ def check_takeoff_altitude(text: str) -> str:
 
 
 def in_air(v: VehicleView) -> bool:
-    """Whether disarming now would drop the vehicle (landed state, else altitude > 1 m)."""
+    """Whether disarming now would drop the vehicle: its landed state says in the air, taking
+    off or landing (PX4 and trirotor-sitl refuse a plain disarm then), or, without a landed
+    state, it is armed and above 1 m."""
     if v.landed_state is not None and v.landed_state != 0:
         return v.landed_state in IN_AIR_STATES
     return v.armed and (v.alt_m or 0.0) > 1.0
@@ -199,7 +201,18 @@ class GcsApp(App):
                 confirmed,
             )
             return
-        self.run_txn("disarm", c.disarm)
+
+        def refused(exc: Exception) -> None:
+            if "DENIED" in str(exc) or "TEMPORARILY_REJECTED" in str(exc):
+                self.push_screen(
+                    ConfirmScreen(
+                        "The vehicle refused to disarm (it may think it is flying). Force disarm?",
+                        "Force disarm",
+                    ),
+                    lambda yes: yes and self.run_txn("force disarm", lambda: c.disarm(force=True)),
+                )
+
+        self.run_txn("disarm", c.disarm, on_error=refused)
 
     def action_mode(self) -> None:
         v = self.store.view(self.clock())

@@ -75,6 +75,21 @@ async def test_disarm_on_the_ground_needs_no_confirmation(live):
 
 
 @pytest.mark.asyncio
+async def test_a_refused_disarm_offers_to_force(live):
+    app, vehicle = live
+    vehicle.armed = True
+    async with app.run_test(size=SIZE) as pilot:
+        assert await until(pilot, lambda: app.store.view(app.clock()).armed)
+        vehicle.ack_result = 2  # DENIED, as a vehicle that believes it is flying answers
+        await pilot.press("D")
+        assert await until(pilot, lambda: isinstance(app.screen, ConfirmScreen))
+        vehicle.ack_result = 0
+        await pilot.press("y")
+        assert await until(pilot, lambda: not vehicle.armed)
+        assert vehicle.of_type("COMMAND_LONG")[-1].param2 == 21196.0
+
+
+@pytest.mark.asyncio
 async def test_mode_menu_sends_do_set_mode(live):
     app, vehicle = live
     async with app.run_test(size=SIZE) as pilot:
@@ -236,6 +251,7 @@ def test_takeoff_altitude_check_and_in_air_rule():
     assert "between" in check_takeoff_altitude("nan")
     assert "between" in check_takeoff_altitude("0.1")
     assert in_air(VehicleView(landed_state=2)) and not in_air(VehicleView(landed_state=1))
+    assert in_air(VehicleView(landed_state=3, alt_m=0.0))  # taking off counts, as for PX4
     assert in_air(VehicleView(armed=True, alt_m=3.0)) and not in_air(
         VehicleView(armed=False, alt_m=3.0)
     )

@@ -1,0 +1,230 @@
+"""trirotor-gcs against the real emulator process (``python -m autopilot`` on free ports).
+
+Textual Pilot drives the app as a pilot would (keys, dialogs); an independent pymavlink link
+on the emulator's listening port checks what the vehicle really holds.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+from pymavlink import mavutil
+from textual.widgets import DataTable, Input, Static
+
+from gcs_tui.app import GcsApp
+from gcs_tui.connection import parse_connection
+from gcs_tui.link import MavClient
+from gcs_tui.screens.modals import ConfirmScreen
+from gcs_tui.store import TelemetryStore
+from tests.e2e.conftest import REPO, sitl_factory  # noqa: F401  (fixture)
+
+pytestmark = pytest.mark.e2e
+SIZE = (120, 40)
+PLAN = Path(__file__).parent / "data" / "square.plan"
+
+
+def make_app(connection: str) -> GcsApp:
+    store = TelemetryStore()
+    client = MavClient(parse_connection(connection), store)
+    client.start()
+    return GcsApp(store, client, connection)
+
+
+async def until(pilot, pred, timeout_s: float = 20.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        await pilot.pause(0.1)
+    return pred()
+
+
+def view(app: GcsApp):
+    return app.store.view(app.clock())
+
+
+def checker(sitl):
+    """An independent pymavlink link to the vehicle's listening port (send first)."""
+    conn = mavutil.mavlink_connection(
+        f"udpout:127.0.0.1:{sitl.listen_port}", source_system=254, source_component=190
+    )
+    conn.mav.heartbeat_send(6, 8, 0, 0, 4)
+    assert conn.wait_heartbeat(timeout=10) is not None
+    return conn
+
+
+def read_param(conn, name: str) -> float:
+    for _ in range(5):
+        conn.mav.param_request_read_send(1, 1, name.encode(), -1)
+        m = conn.recv_match(type="PARAM_VALUE", blocking=True, timeout=1.0)
+        while m is not None and m.param_id != name:
+            m = conn.recv_match(type="PARAM_VALUE", blocking=True, timeout=1.0)
+        if m is not None:
+            return m.param_value
+    raise AssertionError(f"{name} never read back")
+
+
+@pytest.mark.asyncio
+async def test_arm_mode_change_and_disarm(sitl_factory):  # noqa: F811
+    sitl = sitl_factory()
+    app = make_app(f"udpin:127.0.0.1:{sitl.gcs_port}")
+    async with app.run_test(size=SIZE) as pilot:
+        assert await until(pilot, lambda: view(app).connected and view(app).prearm_ok)
+        assert view(app).mode == "STABILIZED" and not view(app).armed
+        await pilot.press("a")
+        assert await until(pilot, lambda: view(app).armed, 5.0)
+        await pilot.press("m")
+        await pilot.pause(0.2)
+        await pilot.press("down", "down", "enter")  # STABILIZED -> ACRO -> ALTCTL
+        assert await until(pilot, lambda: view(app).mode == "ALTCTL", 5.0)
+        # ALTCTL armed on the pad reports "taking off": disarming asks, then forces
+        assert await until(pilot, lambda: view(app).landed_state == 3, 5.0)
+        await pilot.press("D")
+        assert await until(pilot, lambda: isinstance(app.screen, ConfirmScreen), 2.0)
+        await pilot.press("y")
+        assert await until(pilot, lambda: not view(app).armed, 5.0)
+        texts = [ln.text for ln in app.store.messages_after(0)]
+        assert "ARM/DISARM: ACCEPTED" in texts and "SET MODE: ACCEPTED" in texts
+
+
+@pytest.mark.asyncio
+async def test_parameter_edit_round_trip_and_refusal(sitl_factory):  # noqa: F811
+    sitl = sitl_factory()
+    app = make_app(f"udpin:127.0.0.1:{sitl.gcs_port}")
+    conn = checker(sitl)
+    try:
+        async with app.run_test(size=SIZE) as pilot:
+            assert await until(pilot, lambda: view(app).connected)
+            await pilot.press("3")
+            table = app.screen.query_one(DataTable)
+            assert await until(
+                pilot, lambda: view(app).param_count and table.row_count == view(app).param_count
+            )
+            status = app.screen.query_one("#pstatus", Static)
+
+            async def edit(value: str) -> None:
+                table.move_cursor(row=table.get_row_index("MIS_TAKEOFF_ALT"))
+                await pilot.press("enter")
+                await pilot.pause(0.2)
+                app.screen.query_one(Input).value = value
+                await pilot.press("enter")
+
+            await edit("7.5")
+            assert await until(pilot, lambda: "confirmed" in str(status.render()), 5.0)
+            assert read_param(conn, "MIS_TAKEOFF_ALT") == pytest.approx(7.5)
+            assert table.get_cell("MIS_TAKEOFF_ALT", "value") == "7.5"
+            await edit("1000")  # outside the vehicle's 0.5..100 m range
+            assert await until(pilot, lambda: "REFUSED" in str(status.render()), 5.0)
+            assert "kept 7.5" in str(status.render())
+            assert read_param(conn, "MIS_TAKEOFF_ALT") == pytest.approx(7.5)
+    finally:
+        conn.close()
+
+
+@pytest.mark.asyncio
+async def test_mission_upload_from_a_plan_file(sitl_factory):  # noqa: F811
+    sitl = sitl_factory()
+    app = make_app(f"udpin:127.0.0.1:{sitl.gcs_port}")
+    conn = checker(sitl)
+    try:
+        async with app.run_test(size=SIZE) as pilot:
+            assert await until(pilot, lambda: view(app).connected)
+            await pilot.press("4")
+            await pilot.pause(0.5)
+            await pilot.press("u")
+            await pilot.pause(0.2)
+            app.screen.query_one(Input).value = str(PLAN)
+            await pilot.press("enter")
+            table = app.screen.query_one(DataTable)
+            assert await until(pilot, lambda: table.row_count == 4, 10.0)
+        conn.mav.mission_request_list_send(1, 1, 0)
+        count = conn.recv_match(type="MISSION_COUNT", blocking=True, timeout=3)
+        assert count is not None and count.count == 4
+        items = []
+        for seq in range(4):
+            conn.mav.mission_request_int_send(1, 1, seq, 0)
+            items.append(conn.recv_match(type="MISSION_ITEM_INT", blocking=True, timeout=3))
+        conn.mav.mission_ack_send(1, 1, 0, 0)
+        assert [i.command for i in items] == [22, 16, 16, 20]
+        assert (items[2].x, items[2].y, items[2].z) == (473978320, 85457270, 12.0)
+    finally:
+        conn.close()
+
+
+@pytest.mark.asyncio
+async def test_offboard_nudge_rolls_the_vehicle_and_leaving_stops_it(sitl_factory):  # noqa: F811
+    sitl = sitl_factory()
+    app = make_app(f"udpin:127.0.0.1:{sitl.gcs_port}")
+    async with app.run_test(size=SIZE) as pilot:
+        assert await until(pilot, lambda: view(app).connected and view(app).prearm_ok)
+        await pilot.press("a")
+        assert await until(pilot, lambda: view(app).armed, 5.0)
+        await pilot.press("t")
+        await pilot.pause(0.2)
+        app.screen.query_one(Input).value = "3"
+        await pilot.press("enter")
+        assert await until(
+            pilot, lambda: (view(app).alt_m or 0) > 2.5 and view(app).mode == "AUTO.LOITER", 30.0
+        )
+        roll_before = view(app).roll_deg
+        await pilot.press("5")
+        await pilot.pause(0.3)
+        await pilot.press("o")  # stream, then switch to OFFBOARD
+        assert await until(pilot, lambda: view(app).mode == "OFFBOARD", 5.0)
+        await pilot.press(*["right"] * 6)  # +6 degrees of roll
+        assert app.client.offboard.target()[0] == 6.0
+        assert await until(pilot, lambda: view(app).roll_deg > roll_before + 4.0, 5.0)
+        await pilot.press("1")  # leaving the screen stops the stream; the vehicle must fail safe
+        assert await until(pilot, lambda: view(app).mode != "OFFBOARD", 5.0)
+        assert not app.client.offboard.running
+
+
+@pytest.mark.asyncio
+async def test_send_first_connection_reaches_the_vehicle(sitl_factory):  # noqa: F811
+    sitl = sitl_factory()
+    app = make_app(f"udpout:127.0.0.1:{sitl.listen_port}")
+    async with app.run_test(size=SIZE) as pilot:
+        assert await until(pilot, lambda: view(app).connected, 10.0)
+        assert view(app).autopilot == 12 and view(app).mav_type == 15
+
+
+@pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is needed to read the screen")
+def test_trirotor_gcs_in_tmux_shows_the_vehicle(sitl_factory):  # noqa: F811
+    sitl = sitl_factory()
+    server = f"gcs-test-{uuid.uuid4().hex[:8]}"
+    exe = Path(REPO) / ".venv" / "bin" / "trirotor-gcs"
+    cmd = f"{exe} udpin:127.0.0.1:{sitl.gcs_port}"
+    env = dict(os.environ, TERM="xterm-256color")
+    subprocess.run(
+        ["tmux", "-L", server, "new-session", "-d", "-x", "120", "-y", "40", cmd],
+        check=True,
+        env=env,
+    )
+    try:
+        screen = ""
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            screen = subprocess.run(["tmux", "-L", server, "capture-pane", "-p"],
+                                    capture_output=True, text=True).stdout  # fmt: skip
+            if "PX4 tricopter" in screen and "ready to arm" in screen and "msg/s" in screen:
+                break
+            time.sleep(0.5)
+        assert "PX4 tricopter" in screen, screen
+        assert "DISARMED" in screen and "STABILIZED" in screen
+        assert "G_R" in screen  # the F-Hybrid gains table on the dashboard
+        subprocess.run(["tmux", "-L", server, "send-keys", "q"], check=True)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline:
+            alive = subprocess.run(["tmux", "-L", server, "has-session"], capture_output=True)
+            if alive.returncode != 0:
+                break  # the program quit and its session closed
+            time.sleep(0.2)
+        assert alive.returncode != 0, "trirotor-gcs did not quit on q"
+    finally:
+        subprocess.run(["tmux", "-L", server, "kill-server"], capture_output=True)
