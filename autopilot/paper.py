@@ -710,6 +710,95 @@ def reproduce(
     return records
 
 
+ABLATIONS: tuple[tuple[str, str, str, dict], ...] = (
+    ("F-Hybrid (as reported)", "fhybrid", "", {}),
+    ("RST alone (no adaptation)", "fhybrid", "", {"design_overrides": {"adapt_gain": 1e-9}}),
+    ("RST + MIT, no fuzzy layer", "fhybrid", "", {"design_overrides": {"fuzzy": "off"}}),
+    ("F-Hybrid, MIT gain g0 = 5", "fhybrid", "", {"design_overrides": {"adapt_gain": 5.0}}),
+    ("F-Hybrid, no decoupling feedforward", "fhybrid", "", {"flight_options": {"decouple": False}}),
+    ("F-Hybrid, lag-aware thrust split", "fhybrid", "", {"flight_options": {"servo_split": True}}),
+    (
+        "F-Hybrid, tail-gyro feedforward on yaw too",
+        "fhybrid",
+        "",
+        {"flight_options": {"tail_gyro_yaw": True}},
+    ),
+    ("F-Hybrid, yaw designed on tau_m", "fhybrid", "", {"design_overrides": {"tau_yaw_s": None}}),
+    ("adaptive RST (as reported, P0 = 100 I)", "arst", "", {}),
+    ("adaptive RST, P0 = 0.01 I", "arst", "", {"design_overrides": {"rls_p0": 0.01}}),
+    (
+        "adaptive RST, structured (A fixed)",
+        "arst",
+        "",
+        {"design_overrides": {"rls_structured": True}},
+    ),
+)
+"""(label, controller, unused, Scenario changes): variants run by ``--ablations``."""
+
+
+def ablations(outdir: Path, names: Sequence[str], stream=sys.stderr) -> list[dict]:
+    """Each ABLATIONS variant on each scenario; writes ablations.md and ablations.json."""
+    import dataclasses
+
+    outdir.mkdir(parents=True, exist_ok=True)
+    prog = _Progress(len(names) * len(ABLATIONS), stream)
+    rows: list[dict] = []
+    for n in names:
+        base = SCENARIOS[n]()
+        for label, ctrl, _, changes in ABLATIONS:
+            merged = {k: {**getattr(base, k), **v} for k, v in changes.items()}
+            sc = dataclasses.replace(base, **merged)
+            run = simulate(sc, ctrl, progress=lambda f, lb=f"{n} / {label}": prog.update(lb, f))
+            prog.step_done()
+            recs = {r["signal"]: r for r in run_metrics(run)}
+            rows.append(
+                {
+                    "scenario": n,
+                    "variant": label,
+                    "controller": ctrl,
+                    **{
+                        f"{ax}.{k}": recs[ax].get(k)
+                        for ax in ("phi", "theta", "psi")
+                        for k in (
+                            "d0",
+                            "settling_s",
+                            "overshoot_pct",
+                            "e_ss",
+                            "disturbance_peak",
+                            "e_ss_end",
+                        )
+                    },
+                }
+            )
+    (outdir / "ablations.json").write_text(json.dumps(rows, indent=1))
+    lines = [
+        "# Ablations",
+        "",
+        "2 % settling [s] / overshoot [%] / e_ss [deg] per axis "
+        "(transient window as in metrics.md).",
+        "",
+    ]
+    for n in names:
+        lines += [f"## {n}", "", "| variant | phi | theta | psi |", "|---|---|---|---|"]
+        for r in rows:
+            if r["scenario"] != n:
+                continue
+            cells = []
+            for ax in ("phi", "theta", "psi"):
+                if r[ax + ".d0"] == 0.0:  # not excited: only e_ss means something
+                    cells.append(f"- / - / {_fmt(r[ax + '.e_ss'], 4)}")
+                    continue
+                cells.append(
+                    f"{_fmt(r[ax + '.settling_s'], 2)} / "
+                    f"{_fmt(r[ax + '.overshoot_pct'], 2)} / {_fmt(r[ax + '.e_ss'], 4)}"
+                )
+            lines.append(f"| {r['variant']} | " + " | ".join(cells) + " |")
+        lines.append("")
+    (outdir / "ablations.md").write_text("\n".join(lines))
+    prog.close(f"wrote {outdir}/ablations.md and ablations.json")
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         prog="trirotor-paper",
@@ -726,10 +815,17 @@ def main(argv: list[str] | None = None) -> int:
         help="scenario to run (repeatable; default: all)",
     )
     ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    ap.add_argument(
+        "--ablations",
+        action="store_true",
+        help="also run the design variants of ABLATIONS (writes ablations.md)",
+    )
     args = ap.parse_args(argv)
     names = args.scenario or list(SCENARIOS)
     try:
         reproduce(args.out, names, figures=not args.no_figures)
+        if args.ablations:
+            ablations(args.out, names)
     except OSError as exc:
         print(f"trirotor-paper: cannot write to {args.out}: {exc}", file=sys.stderr)
         return 1

@@ -8,8 +8,9 @@ angle. It holds no clock: time advances one sample per call.
 Decoupling (on by default): the per-axis design model is a decoupled double integrator, so the
 rigid body's cross terms are cancelled by feedforward, ``tau = u + w x (I w) + w x h_rotors``
 with ``h_rotors = sum Jr w_i d_i n_i`` from the last rotor and tail commands (the standard
-inner-loop decoupling of multirotor attitude control). Without it the gyroscopic torque of
-the roll recovery pitches the craft (measured in docs/CONTROL.md).
+inner-loop decoupling of multirotor attitude control), plus the pitch part of the torque that
+tilting the tail exerts by turning rotor 3's angular momentum. Without it the yaw correction
+pitches the craft (measured in docs/CONTROL.md).
 """
 
 from __future__ import annotations
@@ -80,10 +81,12 @@ class FlightControl:
         controller: str = "fhybrid",
         decouple: bool = True,
         servo_split: bool = False,
+        tail_gyro_yaw: bool = False,
     ):
         self.design = design
         self.geometry = geometry
         self.decouple = bool(decouple)
+        self.tail_gyro_yaw = bool(tail_gyro_yaw)
         self._inertia = tuple(float(v) for v in design.inertia_kg_m2)
         self._jr = geometry.rotor_inertia_kg_m2
         self._torque = np.zeros(3)
@@ -201,14 +204,19 @@ class FlightControl:
         allocate_kernel(col, tq[0], tq[1], tq[2], self._g, self._alpha_now, self._lag_frac, out)
         if self.decouple and self._jr > 0.0:
             # Tilting the tail turns rotor 3's angular momentum: a torque -Jr w3 d3 alpha_dot
-            # (cos a, sin a) on pitch and yaw. Cancel its mean over the coming sample, from the
-            # servo model's motion under this command, and allocate again.
+            # (cos a, sin a) on pitch and yaw. The pitch part is a cross-coupling onto an axis
+            # the rotors actuate within the sample: cancel its mean over the coming sample
+            # (from the servo model's motion under this command) and allocate again. The yaw
+            # part is the tail's own response to its motion; "cancelling" it through the same
+            # lagging servo arrives too late and measured worse (docs/CONTROL.md), so it is
+            # left to the yaw loop unless tail_gyro_yaw is set.
             a_cmd = out[3]
             a_end = a_cmd + (self._alpha_now - a_cmd) * self._servo_decay
             a_mid = 0.5 * (a_end + self._alpha_now)
             kick = self._jr * out[2] * SPIN[2] * (a_end - self._alpha_now) / self.design.ts_s
             tq[1] += kick * math.cos(a_mid)
-            tq[2] += kick * math.sin(a_mid)
+            if self.tail_gyro_yaw:
+                tq[2] += kick * math.sin(a_mid)
             allocate_kernel(col, tq[0], tq[1], tq[2], self._g, self._alpha_now, self._lag_frac, out)
         self._w_last[:] = out[:3]
         self._alpha_last = out[3]

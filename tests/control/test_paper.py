@@ -69,16 +69,26 @@ def test_paper_scenario_roll_meets_the_claim(results):
 def test_paper_scenario_pitch_and_yaw_as_reported(results):
     recs = results[2]
     th, ps = recs[("paper", "fhybrid", "theta")], recs[("paper", "fhybrid", "psi")]
-    # pitch settles within the claim with zero steady-state error; its overshoot (the tail's
-    # yaw-pitch coupling at Ts = 0.2 s) is just over 1 %
-    assert th["settling_s"] <= 1.5 and th["e_ss"] <= 0.01
-    assert 1.0 < th["overshoot_pct"] < 2.5
-    # yaw: the MIT layer slows the tail of the response (nominal RST alone: 1.1 s)
-    assert ps["settling_s"] < 2.5 and ps["overshoot_pct"] < 4.0 and ps["e_ss"] <= 0.01
-    for r in (th, ps):
-        assert r["meets_claim"] is False
+    # pitch settles within the claim with zero steady-state error; its overshoot (yaw-pitch
+    # coupling through the tail at Ts = 0.2 s, plus the MIT layer) is about 1.2 %
+    assert th["settling_s"] <= 1.5 and th["e_ss"] <= 0.01 and th["overshoot_pct"] < 2.5
+    # yaw: no overshoot to speak of, but the MIT layer slows the tail of the response
+    assert ps["settling_s"] < 2.5 and ps["overshoot_pct"] <= 1.0 and ps["e_ss"] <= 0.01
+    for r in (recs[("paper", "fhybrid", a)] for a in ("phi", "theta", "psi")):
+        claim = r["settling_s"] <= 1.5 and r["overshoot_pct"] <= 1.0 and r["e_ss"] <= 0.01
+        assert r["meets_claim"] is claim
     # altitude is held: no initial deviation, millimetres of excursion
     assert recs[("paper", "fhybrid", "h")]["peak_abs"] < 0.02
+
+
+def test_paper_scenario_rst_alone_meets_the_claim_on_every_axis():
+    """The pole-placement RST without adaptation meets the paper's claim at Ts = 0.2 s."""
+    import dataclasses
+
+    sc = dataclasses.replace(paper.SCENARIOS["paper"](), design_overrides={"adapt_gain": 1e-9})
+    recs = {r["signal"]: r for r in paper.run_metrics(paper.simulate(sc, "fhybrid"))}
+    for ax in ("phi", "theta", "psi"):
+        assert recs[ax]["meets_claim"] is True, (ax, recs[ax])
 
 
 def test_realistic_100hz_meets_the_claim_and_beats_arst(results):
@@ -95,9 +105,10 @@ def test_robust_fhybrid_stays_bounded_where_arst_diverges(results):
         fh, ar = recs[("robust", "fhybrid", ax)], recs[("robust", "arst", ax)]
         assert fh["peak_abs"] < 5.0 and fh["disturbance_peak"] < 2.0
         assert ar["disturbance_peak"] > 10 * fh["disturbance_peak"]
-    for ax in ("phi", "theta"):
-        fh, ar = recs[("robust", "fhybrid", ax)], recs[("robust", "arst", ax)]
-        assert fh["settling_s"] is not None and ar["settling_s"] is None
+        assert fh["itae"] < ar["itae"]
+    # within the 2.5 s before the disturbance only F-Hybrid's roll settles (to 2 %)
+    fh, ar = recs[("robust", "fhybrid", "phi")], recs[("robust", "arst", "phi")]
+    assert fh["settling_s"] is not None and ar["settling_s"] is None
 
 
 def test_markdown_and_csv_written(results):
