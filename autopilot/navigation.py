@@ -146,6 +146,11 @@ class VehicleNavigator:
             self._step_nav(vehicle)
         return res
 
+    def hold_here(self, vehicle: Any) -> None:
+        """Stop where the vehicle can and hold there (a new AUTO.LOITER, e.g. ending a goto)."""
+        self.nav.activate(NavMode.LOITER, nav_state(vehicle), vehicle.landed_state == ON_GROUND)
+        self._step_nav(vehicle)
+
     # ------------------------------------------------------------------------------ internals
     def _step_nav(self, vehicle: Any) -> None:
         state = nav_state(vehicle)

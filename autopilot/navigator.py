@@ -231,7 +231,7 @@ class Navigator:
         lon_deg: float,
         alt_m: float,
         amsl: bool,
-        yaw_deg: float,
+        yaw_rad: float,
         speed_m_s: float,
     ) -> None:
         """DO_REPOSITION in geodetic form: NaN fields mean "keep"; ``amsl`` picks the datum."""
@@ -241,7 +241,7 @@ class Navigator:
         alt = None
         if math.isfinite(alt_m):
             alt = alt_m - self.home.alt_amsl_m if amsl else alt_m
-        yaw = math.radians(yaw_deg) if math.isfinite(yaw_deg) else None
+        yaw = yaw_rad if math.isfinite(yaw_rad) else None
         speed = speed_m_s if math.isfinite(speed_m_s) and speed_m_s > 0 else None
         self.reposition(n, e, alt, yaw, speed)
 

@@ -6,7 +6,8 @@
   MISSION_CURRENT / MISSION_ITEM_REACHED as the navigator flies.
 - Commands (COMMAND_LONG and COMMAND_INT), answered with PX4's results:
   NAV_TAKEOFF (p7 = altitude AMSL, NaN = MIS_TAKEOFF_ALT), NAV_LAND, NAV_RETURN_TO_LAUNCH,
-  DO_REPOSITION (p1 speed, p4 yaw deg, lat/lon/alt; NaN = keep), DO_CHANGE_SPEED (p2 m/s),
+  DO_REPOSITION (p1 speed, p4 yaw in radians as PX4 reads it and MAVSDK sends it, lat/lon/alt;
+  NaN = keep), DO_CHANGE_SPEED (p2 m/s),
   MISSION_START (p1 first item), DO_SET_MISSION_CURRENT (p1 seq), DO_PAUSE_CONTINUE
   (p1 0 = hold, 1 = continue the mission).
 - ``StandardModesService`` (AVAILABLE_MODES, CURRENT_MODE, DO_SET_STANDARD_MODE).
@@ -107,6 +108,29 @@ class NavCommands:
         commands.register(M.MAV_CMD_MISSION_START, self.mission_start)
         commands.register(M.MAV_CMD_DO_SET_MISSION_CURRENT, self.set_mission_current)
         commands.register(M.MAV_CMD_DO_PAUSE_CONTINUE, self.pause_continue)
+        self._set_mode = commands.handlers.get(M.MAV_CMD_DO_SET_MODE)
+        commands.register(M.MAV_CMD_DO_SET_MODE, self.set_mode)
+
+    def set_mode(self, cmd: Command, peer: Any) -> Result:
+        """DO_SET_MODE: AUTO.LOITER while already in AUTO.LOITER means "stop here".
+
+        MAVSDK's ``hold()`` during a ``goto_location`` (which PX4 flies in AUTO.LOITER) sends
+        it; the vehicle's own handler treats a same-mode request as done. Everything else goes
+        to the vehicle's handler.
+        """
+        hold = (md.MainMode.AUTO, md.AutoSubMode.LOITER)
+        base = cmd.p(1) if cmd.given(1) else 0.0
+        requested = (cmd.p(2), cmd.p(3)) if cmd.given(2) and cmd.given(3) else None
+        if (
+            self.vehicle.mode.name == "AUTO.LOITER"
+            and int(base) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+            and requested == hold
+        ):
+            self.navigator.hold_here(self.vehicle)
+            return Result(ACCEPTED)
+        if self._set_mode is None:
+            return Result(DENIED, text="DO_SET_MODE not available")
+        return self._set_mode(cmd, peer)
 
     # ------------------------------------------------------------------------------------------
     def takeoff(self, cmd: Command, peer: Any) -> Result:
@@ -157,7 +181,7 @@ class NavCommands:
                 lon_deg=lon,
                 alt_m=alt,
                 amsl=amsl,
-                yaw_deg=cmd.p(4),
+                yaw_rad=cmd.p(4),  # radians, as PX4 reads it (and MAVSDK sends it)
                 speed_m_s=cmd.p(1),
             )
         )

@@ -131,7 +131,7 @@ def test_low_battery_returns_home_and_lands():
         lon_deg=HOME.ned_to_geodetic(30, 0, 0)[1],
         alt_m=math.nan,
         amsl=True,
-        yaw_deg=math.nan,
+        yaw_rad=math.nan,
         speed_m_s=math.nan,
     )
     assert f.run(200, until=lambda f: f.vehicle.mode.name == "AUTO.RTL")
