@@ -133,6 +133,7 @@ OCV_CELL_V = np.array([3.27, 3.61, 3.69, 3.73, 3.77, 3.79, 3.82, 3.87, 3.92, 3.9
 # The same piecewise-linear curve on a uniform 0.05 grid (every breakpoint above is on it), so
 # the hot path looks it up in O(1) instead of np.interp's search (which cost ~25 % of a step).
 _OCV_N = 20
+OVERDRAW_FRACTION = 0.02
 OCV_UNIFORM_V = np.interp(np.linspace(0.0, 1.0, _OCV_N + 1), OCV_SOC, OCV_CELL_V)
 
 
@@ -145,10 +146,20 @@ def state_of_charge(x, p):
 
 @njit(cache=True, error_model="numpy")
 def terminal_voltage(x, p):
-    """Battery terminal voltage [V]: OCV(SoC) - polarisation - R0 * last current."""
-    f = state_of_charge(x, p) * _OCV_N
-    k = min(int(f), _OCV_N - 1)
-    ocv = p[P_CELLS] * (OCV_UNIFORM_V[k] + (f - k) * (OCV_UNIFORM_V[k + 1] - OCV_UNIFORM_V[k]))
+    """Battery terminal voltage [V]: OCV(SoC) - polarisation - R0 * last current.
+
+    Drawn past its capacity the pack collapses: the OCV falls linearly from the empty-cell
+    value to zero over a further OVERDRAW_FRACTION of the capacity (a flat LiPo cannot hold a
+    load), so an empty battery ends a flight instead of flying on at 3.27 V per cell.
+    """
+    soc = 1.0 - x[X_BQ] / p[P_CAP_C]
+    if soc >= 0.0:
+        f = min(soc, 1.0) * _OCV_N
+        k = min(int(f), _OCV_N - 1)
+        cell = OCV_UNIFORM_V[k] + (f - k) * (OCV_UNIFORM_V[k + 1] - OCV_UNIFORM_V[k])
+    else:
+        cell = OCV_UNIFORM_V[0] * max(0.0, 1.0 + soc / OVERDRAW_FRACTION)
+    ocv = p[P_CELLS] * cell
     v = ocv - x[X_BV1] - p[P_BR0] * x[X_BI]
     return max(v, 0.0)
 

@@ -166,6 +166,8 @@ def test_battery_runs_flat_and_the_esc_voltage_limit_follows_it():
         v.append(sim.truth().battery_voltage_v)
     tr = sim.truth()
     assert tr.battery_remaining == 0.0
-    assert v[-1] < 3.3 * 3
+    # past empty the pack collapses and can no longer hold the vehicle up
+    assert v[-1] < 3.0 * 3
+    assert np.all(tr.rotor_speed_rad_s < 0.7 * trim.w_rad_s)
     # motor voltages cannot exceed the pack's terminal voltage
     assert np.all(tr.motor_voltage_v <= tr.battery_voltage_v + 1e-12)
