@@ -141,6 +141,21 @@ class BatchSimulation:
             raise ValueError(f"eff: expected values in [0, 1], shape (3,) or ({self.n}, 3)")
         self._u[:, L.U_EFF0 : L.U_EFF0 + 3] = a
 
+    def set_servo_stuck(self, angle_rad) -> None:
+        """Tail servo stuck per vehicle: (n,) angles [rad], NaN = free; or one value / None
+        for all vehicles."""
+        if angle_rad is None:
+            self._u[:, L.U_SERVO_STUCK] = 0.0
+            return
+        a = np.broadcast_to(np.asarray(angle_rad, dtype=float), (self.n,))
+        lims = self._p[:, L.P_SERVO_LIM]
+        stuck = ~np.isnan(a)
+        if np.any(np.isinf(a)) or np.any(np.abs(a[stuck]) > lims[stuck]):
+            raise ValueError("angle_rad: stuck angles must be within each vehicle's servo limit")
+        self._u[:, L.U_SERVO_STUCK] = stuck.astype(float)
+        self._u[stuck, L.U_SERVO_STUCK_RAD] = a[stuck]
+        self._x[stuck, L.X_ALPHA] = a[stuck]
+
     # --- readout (arrays over vehicles)
     def state_matrix(self) -> np.ndarray:
         """A copy of the (n, NX) kernel states (layout.X_*)."""

@@ -43,6 +43,7 @@ HEADER = (
 def run(
     preset: str, scenario: str, duration_s: float, params_path: str | None, out=sys.stdout
 ) -> int:
+    """Run one open-loop scenario and print it as a table to out; returns the exit code."""
     p = load_params(preset, path=params_path)
     trim = hover_trim(p)
     sim = Simulation(p, seed=0, noise=False)
@@ -82,6 +83,7 @@ def run(
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point (trirotor-sim-demo); returns the exit code."""
     ap = argparse.ArgumentParser(prog="trirotor-sim-demo", description=__doc__.split("\n\n")[0])
     ap.add_argument("--preset", default="realistic", choices=("realistic", "paper"))
     ap.add_argument("--scenario", default="hover", choices=SCENARIOS)

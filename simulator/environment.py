@@ -36,6 +36,7 @@ class Wind:
         self._gusts: list[tuple[float, float, np.ndarray]] = []  # (start_s, duration_s, peak)
 
     def set(self, mean_ned_m_s, turbulence_std_m_s: float) -> None:
+        """Mean wind [m/s, NED] and turbulence 1-sigma [m/s]; refuses non-finite values."""
         mean = _vec3("mean_ned_m_s", mean_ned_m_s)
         sd = float(turbulence_std_m_s)
         if not math.isfinite(sd) or sd < 0.0:
@@ -53,17 +54,12 @@ class Wind:
         self.turbulence_std_m_s = sd
 
     def gust(self, now_s: float, vector_ned_m_s, duration_s: float) -> None:
+        """Add a 1-cosine gust starting at now_s [s], peak vector_ned_m_s [m/s], duration_s."""
         vec = _vec3("vector_ned_m_s", vector_ned_m_s)
         d = float(duration_s)
         if not math.isfinite(d) or d <= 0.0:
             raise ValueError(f"duration_s: must be finite and > 0, got {duration_s!r}")
         self._gusts.append((now_s, d, vec))
-
-    def clear(self) -> None:
-        self.mean_ned_m_s = np.zeros(3)
-        self.turbulence_std_m_s = 0.0
-        self._turb = np.zeros(3)
-        self._gusts = []
 
     def step(self, now_s: float, dt_s: float) -> np.ndarray:
         """Wind [m/s, NED] to hold over [now_s, now_s + dt_s]; advances the turbulence."""
@@ -85,6 +81,3 @@ class Wind:
                         w += 0.5 * vec * (1.0 - math.cos(2.0 * math.pi * tau / d))
             self._gusts = alive
         return w
-
-    def active_gusts(self) -> int:
-        return len(self._gusts)

@@ -317,6 +317,7 @@ class Simulation:
         self._y_valid = False
 
     def motor_efficiency(self) -> np.ndarray:
+        """Current effectiveness of rotors 1..3 (0..1)."""
         return self._u[L.U_EFF0 : L.U_EFF0 + 3].copy()
 
     def set_servo_stuck(self, angle_rad: float | None) -> None:

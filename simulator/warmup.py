@@ -42,6 +42,7 @@ def warm() -> float:
 
 
 def main() -> int:
+    """Entry point of python -m simulator.warmup."""
     print(f"simulator kernels ready in {warm():.2f} s")
     return 0
 

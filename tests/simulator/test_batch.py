@@ -59,3 +59,29 @@ def test_batch_refuses_bad_shapes_and_values():
     with pytest.raises(ValueError, match="physics_dt_s"):
         BatchSimulation([p, p.replace(physics_dt_s=5e-4)], 2)
     assert np.all(b.on_ground)
+
+
+def test_batch_faults_match_single_runs():
+    p = load_params("realistic")
+    t = hover_trim(p)
+    b = BatchSimulation(p, 2)
+    b.reset(position_ned_m=(0, 0, -10.0), on_ground=False, motors_at_hover=True)
+    b.set_servo_stuck([0.2, np.nan])
+    b.set_motor_efficiency([[1.0, 0.5, 1.0], [1.0, 1.0, 1.0]])
+    b.set_disturbance_torque([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0]])
+    w = np.tile(t.w_rad_s, (2, 1))
+    b.step(w, np.array([-0.3, -0.3]), 0.5)
+    s0 = Simulation(p, noise=False)
+    s0.reset(position_ned_m=(0, 0, -10.0), on_ground=False, motors_at_hover=True)
+    s0.set_servo_stuck(0.2)
+    s0.set_motor_efficiency(1, 0.5)
+    s0.step(t.w_rad_s, -0.3, 0.5)
+    s1 = Simulation(p, noise=False)
+    s1.reset(position_ned_m=(0, 0, -10.0), on_ground=False, motors_at_hover=True)
+    s1.set_disturbance_torque((0.01, 0.0, 0.0))
+    s1.step(t.w_rad_s, -0.3, 0.5)
+    np.testing.assert_array_equal(b.state_matrix()[0], s0.state_vector())
+    np.testing.assert_array_equal(b.state_matrix()[1], s1.state_vector())
+    assert b.alpha_rad[0] == 0.2 and b.alpha_rad[1] != 0.2
+    with pytest.raises(ValueError, match="servo limit"):
+        b.set_servo_stuck([3.0, np.nan])
