@@ -504,30 +504,26 @@ def write_figures(runs: dict[str, Run], outdir: Path) -> list[Path]:
 
 
 def _internals_figure(runs: dict[str, Run], path: Path) -> Path:
+    """F-Hybrid's adaptive parameters (change from nominal, %) and fuzzy gains per axis, and
+    the adaptive RST's estimated DC gain B(1) relative to the design model's."""
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, 2, figsize=(11, 7.5), sharex=True)
+    fig, axes = plt.subplots(3, 3, figsize=(13, 7.5), sharex=True)
     fh = runs.get("fhybrid")
     ar = runs.get("arst")
-    chans = ("phi", "theta", "psi")
     params = ("r0", "r1", "s0", "s1", "s2", "t0", "t1")
-    for row, ch in enumerate(chans):
+    for row, ch in enumerate(("phi", "theta", "psi")):
         ax = axes[row, 0]
-        for name, run, style in (("F-Hybrid", fh, "-"), ("ARST", ar, "--")):
-            if run is None:
-                continue
+        if fh is not None:
+            t0n = abs(fh.internals[f"{ch}.t0"][0]) or 1.0
             for pnm in params:
-                v = run.internals[f"{ch}.{pnm}"]
-                ref = v[0] if abs(v[0]) > 1e-12 else (abs(run.internals[f"{ch}.t0"][0]) or 1.0)
-                base = v[0] if abs(v[0]) > 1e-12 else 0.0
+                v = fh.internals[f"{ch}.{pnm}"]
+                ref = abs(v[0]) if abs(v[0]) > 1e-12 else t0n  # t1 starts at 0: relative to t0
                 ax.plot(
-                    run.internals_t,
-                    (v - base) / abs(ref) * 100,
-                    style,
-                    lw=1,
-                    label=f"{name} {pnm}" if row == 0 else None,
+                    fh.internals_t, (v - v[0]) / ref * 100, lw=1.1, label=pnm if row == 0 else None
                 )
-        ax.set_ylabel(f"{ch}: change of R,S,T [%]")
+        ax.set_ylabel(f"{ch}: R,S,T change [%]")
+        ax.set_ylim(-55, 55)
         ax.grid(True, alpha=0.3)
         ax2 = axes[row, 1]
         if fh is not None:
@@ -542,14 +538,22 @@ def _internals_figure(runs: dict[str, Run], path: Path) -> Path:
         ax2.set_ylabel(f"{ch}: fuzzy gains")
         ax2.set_ylim(0, 1)
         ax2.grid(True, alpha=0.3)
-    axes[0, 0].legend(fontsize=6, ncol=2, loc="best")
-    axes[0, 1].legend(fontsize=8, loc="best")
-    axes[-1, 0].set_xlabel("time [s]")
-    axes[-1, 1].set_xlabel("time [s]")
+        ax3 = axes[row, 2]
+        if ar is not None:
+            b = sum(ar.internals[f"{ch}.{k}"] for k in ("b0", "b1", "b2"))
+            ax3.plot(ar.internals_t, b / b[0], color=STYLE["arst"]["color"], lw=1.3)
+            ax3.axhline(1.0, color="0.5", lw=0.8)
+        ax3.set_ylabel(f"{ch}: ARST B(1)/design")
+        ax3.set_ylim(-1, 3)
+        ax3.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=7, ncol=4, loc="upper right")
+    axes[0, 1].legend(fontsize=8, loc="upper right")
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
     sc = next(iter(runs.values())).scenario
     fig.suptitle(
-        f"{sc.name}: controller internals (adaptive parameters relative to their "
-        "start; F-Hybrid fuzzy gains)",
+        f"{sc.name}: controller internals - F-Hybrid adaptive parameters (projection "
+        "band +-50 %) and fuzzy gains; adaptive RST estimated gain (clipped to [-1, 3])",
         fontsize=10,
     )
     fig.tight_layout()

@@ -31,6 +31,7 @@ class Controller(Protocol):
 
     def reset(self, y0, uc0=None) -> None: ...
     def reset_channel(self, c: int, y0: float, uc0: float = 0.0) -> None: ...
+    def freeze(self, frozen: bool) -> None: ...
     def step(self, y, uc) -> np.ndarray: ...
     def internals(self) -> dict[str, float]: ...
 
@@ -90,8 +91,9 @@ class FHybridController:
             design.adapt_norm,
             design.radius,
             design.fuzzy == "rates",
-            design.adapt_gain,
         )
+        self.frozen = False
+        self._gain = design.adapt_gain
         self.reset(np.zeros(n))
 
     def reset(self, y0, uc0=None) -> None:
@@ -126,9 +128,16 @@ class FHybridController:
         K.lookup_gains(s.gains, s.e0, s.e_step, s.d0, s.d_step, row[K.FX_EPREV], 0.0, g)
         row[K.FX_G : K.FX_G + 3] = g
 
+    def freeze(self, frozen: bool) -> None:
+        """Stop (True) or resume (False) adaptation; the control law keeps running with the
+        parameters it has. For the runtime: freeze on the ground and at idle thrust, where
+        the plant is not the flying vehicle the reference model describes."""
+        self.frozen = bool(frozen)
+        self._gain = 0.0 if self.frozen else self.design.adapt_gain
+
     def step(self, y, uc) -> np.ndarray:
         """One sample: returns ``u`` (a view reused between calls; copy it to keep it)."""
-        ok = K.fhybrid_step(self._cp, self._x, y, uc, *self._args, self._u)
+        ok = K.fhybrid_step(self._cp, self._x, y, uc, *self._args, self._gain, self._u)
         if not ok:
             raise ValueError(f"controller input not finite: y={list(y)}, uc={list(uc)}")
         return self._u
@@ -188,6 +197,7 @@ class ARSTController:
             design.rls_trace_max,
             design.rls_structured,
         )
+        self.frozen = False
         self.reset(np.zeros(n))
 
     def reset(self, y0, uc0=None) -> None:
@@ -218,9 +228,13 @@ class ARSTController:
         row[K.AX_CH : K.AX_CH + 2] = uc0 - org
         row[K.AX_YPREV] = y0
 
+    def freeze(self, frozen: bool) -> None:
+        """Stop (True) or resume (False) the estimator; the last controller stays in use."""
+        self.frozen = bool(frozen)
+
     def step(self, y, uc) -> np.ndarray:
         """One sample: returns ``u`` (a view reused between calls; copy it to keep it)."""
-        ok = K.arst_step(self._cp, self._x, y, uc, *self._args, self._u)
+        ok = K.arst_step(self._cp, self._x, y, uc, *self._args, not self.frozen, self._u)
         if not ok:
             raise ValueError(f"controller input not finite: y={list(y)}, uc={list(uc)}")
         return self._u

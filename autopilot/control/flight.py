@@ -254,6 +254,12 @@ class FlightControl:
             tq[1] += -p * hz
             tq[2] += p * hy
 
+    def freeze_adaptation(self, frozen: bool) -> None:
+        """Stop or resume adaptation (MIT rule or RLS) without touching the control law. Freeze
+        it while the vehicle sits on the ground or idles: the plant is then not the flying
+        vehicle, and adapting to it would detune the controller for take-off."""
+        self.controller.freeze(frozen)
+
     def internals(self) -> dict[str, float]:
         """Controller internals plus targets and saturation counters."""
         d = self.controller.internals()
@@ -261,6 +267,7 @@ class FlightControl:
         d["psi_sp_rad"] = float(self._psi_sp)
         d["saturated_steps"] = float(self.saturated_steps)
         d["steps"] = float(self.steps)
+        d["adaptation_frozen"] = 1.0 if self.controller.frozen else 0.0
         return d
 
     def _measure(self, meas: Measurement) -> np.ndarray:

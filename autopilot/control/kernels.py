@@ -360,7 +360,9 @@ def _resolve_rst(a1, a2, a3, b0, b1, b2, cp_row, rs):  # pragma: no cover - comp
 
 
 @numba.njit(cache=True)
-def arst_step(cp, x, y, uc, lam, dead_zone, trace_max, structured, u_out):  # pragma: no cover
+def arst_step(
+    cp, x, y, uc, lam, dead_zone, trace_max, structured, adapt, u_out
+):  # pragma: no cover
     """One sample of the indirect self-tuning regulator for every channel.
 
     RLS with forgetting ``lam`` on ``y(k) = -a1 y(k-1) - a2 y(k-2) - a3 y(k-3) + b0 u(k-1) +
@@ -409,7 +411,8 @@ def arst_step(cp, x, y, uc, lam, dead_zone, trace_max, structured, u_out):  # pr
             pred += phi[i] * x[c, AX_TH + i]
         eps = target - pred
         x[c, AX_EPS] = eps
-        if abs(eps) > dead_zone:
+        updated = adapt and abs(eps) > dead_zone
+        if updated:
             den = lam
             for i in range(i0, 6):
                 s = 0.0
@@ -437,17 +440,19 @@ def arst_step(cp, x, y, uc, lam, dead_zone, trace_max, structured, u_out):  # pr
             a1 = x[c, AX_TH]
             a2 = x[c, AX_TH + 1]
             a3 = x[c, AX_TH + 2]
-        for i in range(7):
-            rs[i] = x[c, AX_RS + i]
-        cond = _resolve_rst(
-            a1, a2, a3, x[c, AX_TH + 3], x[c, AX_TH + 4], x[c, AX_TH + 5], cp[c], rs
-        )
-        x[c, AX_COND] = cond
-        if cond < 1e8:
+        # Re-solve the Diophantine for the new estimates (unchanged estimates, same answer).
+        if updated:
             for i in range(7):
-                x[c, AX_RS + i] = rs[i]
-        else:
-            x[c, AX_KEPT] += 1.0
+                rs[i] = x[c, AX_RS + i]
+            cond = _resolve_rst(
+                a1, a2, a3, x[c, AX_TH + 3], x[c, AX_TH + 4], x[c, AX_TH + 5], cp[c], rs
+            )
+            x[c, AX_COND] = cond
+            if cond < 1e8:
+                for i in range(7):
+                    x[c, AX_RS + i] = rs[i]
+            else:
+                x[c, AX_KEPT] += 1.0
         r0 = x[c, AX_RS]
         r1 = x[c, AX_RS + 1]
         s0 = x[c, AX_RS + 2]

@@ -237,3 +237,28 @@ def test_rls_converges_on_known_plant(structured):
     S = [it["phi.s0"], it["phi.s1"], it["phi.s2"]]
     poly = np.polyadd(np.polymul(plant.A[0], R), np.polymul(plant.B[0], S))
     np.testing.assert_allclose(poly, ch.Ac, atol=1e-3)
+
+
+@pytest.mark.parametrize("name", ["fhybrid", "arst"])
+def test_frozen_adaptation_keeps_parameters(name):
+    d = design(0.01)
+    ctrl = make_controller(name, d)
+    ctrl.reset(np.zeros(4))
+    ctrl.freeze(True)
+    plant = mismatched_plant(d, (0.5, 1.5, 0.7, 1.3), 0.05, np.zeros(4))
+    before = ctrl.internals()
+    for k in range(200):
+        y = plant.output()
+        u = ctrl.step(y, np.full(4, 0.05 if (k // 50) % 2 else -0.05)).copy()
+        plant.push(y, u)
+    after = ctrl.internals()
+    for key in before:
+        if key.split(".")[1] in ("r0", "r1", "s0", "s1", "s2", "t0", "t1", "a1", "b0"):
+            assert after[key] == before[key], key
+    ctrl.freeze(False)
+    for k in range(50):
+        y = plant.output()
+        u = ctrl.step(y, np.full(4, 0.05)).copy()
+        plant.push(y, u)
+    moved = [k for k in before if k.endswith(".r0") and ctrl.internals()[k] != before[k]]
+    assert moved  # adaptation resumes
