@@ -256,7 +256,7 @@ def test_frozen_adaptation_keeps_parameters(name):
         if key.split(".")[1] in ("r0", "r1", "s0", "s1", "s2", "t0", "t1", "a1", "b0"):
             assert after[key] == before[key], key
     ctrl.freeze(False)
-    for k in range(50):
+    for _ in range(50):
         y = plant.output()
         u = ctrl.step(y, np.full(4, 0.05)).copy()
         plant.push(y, u)
