@@ -353,6 +353,10 @@ class MissionProtocol:
             return [(mavlink.MAVLink_mission_count_message(ts, tc, 0, mtype), peer)]
         if mtype != MISSION:
             return [(self._ack(peer, mi.MISSION_INVALID, mtype), peer)]
+        if self._uploads.pop(peer, None) is not None:
+            # A peer that asks for the list has abandoned its upload (or the upload was
+            # started by a stale duplicate MISSION_COUNT): serve the download instead.
+            self._statustext(4, "Mission upload abandoned by the ground station; old mission kept")
         self._downloads[peer] = self.store.items
         n = len(self.store.items)
         return [(mavlink.MAVLink_mission_count_message(ts, tc, n, MISSION), peer)]
@@ -368,8 +372,6 @@ class MissionProtocol:
         mtype = getattr(msg, "mission_type", MISSION)
         if mtype != MISSION:
             return [(self._ack(peer, mi.MISSION_INVALID_SEQUENCE, mtype), peer)]
-        if peer in self._uploads:
-            return []  # a request from the peer we are uploading from makes no sense: ignore
         items = self._downloads.get(peer, self.store.items)
         seq = int(msg.seq)
         if not 0 <= seq < len(items):

@@ -322,3 +322,17 @@ def test_client_cancel_ends_the_upload():
 def test_bad_retry_configuration_is_refused():
     with pytest.raises(ValueError):
         MissionProtocol(MissionStore(), 1, retry_s=1.0, timeout_s=0.5)
+
+
+def test_download_request_abandons_the_same_peers_upload():
+    # A stale duplicate MISSION_COUNT (a lossy link) starts an upload the client never serves;
+    # the client's next download must be answered at once, with the mission it uploaded.
+    h = Harness()
+    h.upload([item_int(0), item_int(1)])
+    old = h.store.items
+    h.send(count(2))  # the stale duplicate
+    c = only(h.send(mavlink.MAVLink_mission_request_list_message(1, 1, 0)), "MISSION_COUNT")
+    assert c.count == 2
+    m = only(h.send(mavlink.MAVLink_mission_request_int_message(1, 1, 1, 0)), "MISSION_ITEM_INT")
+    assert m.seq == 1 and h.store.items == old
+    assert [m for m, _ in h.proto.tick(h.t + 0.5) if m.get_type() == "MISSION_REQUEST_INT"] == []
