@@ -273,6 +273,10 @@ class Vehicle:
                 max(self._alt_sp + stick * s["MPC_Z_VEL_MAX"] * self.ts_s, h - ALT_LEAD_M),
                 h + ALT_LEAD_M,
             )
+            if self.landed_state == ON_GROUND and stick <= 0.0:
+                # landed with the stick not raised: stay down (low thrust) like PX4, instead
+                # of hovering at zero height and confusing the land detector
+                self._alt_sp = h - ALT_LEAD_M
             return Setpoint((roll * tilt, -pitch * tilt, 0.0), self._alt_sp, None, yaw_rate)
         self._alt_sp = None
         thrust = (throttle if fresh else 0.0) / s["MPC_THR_HOVER"] * self.hover_thrust_n

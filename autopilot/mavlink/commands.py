@@ -64,6 +64,7 @@ class Result:
     progress: int = 0
     result_param2: int = 0
     text: str = ""  # if set, sent as a STATUSTEXT to the requesting peer
+    followups: tuple = ()  # messages sent to the peer right after the ACK (as PX4 orders them)
 
 
 Handler = Callable[[Command, Peer], "int | Result"]
@@ -149,6 +150,8 @@ class CommandService:
             ),
             peer,
         )
+        for m in res.followups:
+            self.router.send(m, peer)
         return res
 
     def tick(self, now_s: float) -> None:

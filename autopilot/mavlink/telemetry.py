@@ -224,13 +224,10 @@ class TelemetryService:
             return Result(DENIED)
         mid = int(cmd.p(1))
         if mid not in self.streams:
-            self.router.send(M.MAVLink_message_interval_message(mid, 0), peer)
-            return Result(ACCEPTED)
+            return Result(ACCEPTED, followups=(M.MAVLink_message_interval_message(mid, 0),))
         hz = self.rate_hz(mid)
-        self.router.send(
-            M.MAVLink_message_interval_message(mid, -1 if hz <= 0 else round(1e6 / hz)), peer
-        )
-        return Result(ACCEPTED)
+        interval = -1 if hz <= 0 else round(1e6 / hz)
+        return Result(ACCEPTED, followups=(M.MAVLink_message_interval_message(mid, interval),))
 
     def _cmd_request_message(self, cmd: Command, peer: Peer) -> Result:
         if not cmd.given(1) or cmd.p(1) != int(cmd.p(1)) or cmd.p(1) < 0:
@@ -245,9 +242,7 @@ class TelemetryService:
             msgs = builder()
         except Exception:
             return Result(FAILED, result_param2=mid)
-        for m in msgs:
-            self.router.send(m, peer)
-        return Result(ACCEPTED, result_param2=mid)
+        return Result(ACCEPTED, result_param2=mid, followups=tuple(msgs))
 
     # -- messages ------------------------------------------------------------------------------
     def _boot_ms(self) -> int:

@@ -71,8 +71,15 @@ class SitlProcess:
         return self.proc.returncode
 
 
-def wait_heartbeat(port: int, timeout: float = 20.0, listen: bool = True):
-    """Open a pymavlink connection on ``port`` and wait for the vehicle's HEARTBEAT."""
+MAV_STATE_BOOT = 1
+
+
+def wait_heartbeat(port: int, timeout: float = 20.0, listen: bool = True, ready: bool = True):
+    """Open a pymavlink connection on ``port`` and wait for the vehicle's HEARTBEAT.
+
+    ``ready=True`` skips the MAV_STATE_BOOT heartbeat the vehicle sends while it is still
+    loading, so the caller starts once the loop runs.
+    """
     from pymavlink import mavutil
 
     url = f"udpin:127.0.0.1:{port}" if listen else f"udpout:127.0.0.1:{port}"
@@ -83,9 +90,28 @@ def wait_heartbeat(port: int, timeout: float = 20.0, listen: bool = True):
             conn.mav.heartbeat_send(6, 8, 0, 0, 4)  # MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID
         msg = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.5)
         if msg is not None and msg.get_srcComponent() == 1:
+            if ready and msg.system_status == MAV_STATE_BOOT:
+                continue
             return conn
     conn.close()
     raise TimeoutError(f"no HEARTBEAT on port {port} within {timeout} s")
+
+
+def gcs_connection(sitl: SitlProcess, ready: bool = True):
+    """A QGC-like pymavlink client (255/190) on the vehicle's first output port."""
+    return wait_heartbeat(sitl.gcs_port, listen=True, ready=ready)
+
+
+def command(conn, cmd: int, *params: float, confirmation: int = 0, timeout: float = 3.0):
+    """COMMAND_LONG to the vehicle (unused params NaN, as MAVSDK sends them); returns the ACK."""
+    p = list(params) + [float("nan")] * (7 - len(params))
+    conn.mav.command_long_send(1, 1, cmd, confirmation, *p)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        ack = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.2)
+        if ack is not None and ack.command == cmd:
+            return ack
+    raise TimeoutError(f"no COMMAND_ACK for {cmd}")
 
 
 def start_sitl(
@@ -123,7 +149,7 @@ def start_sitl(
         *extra,
     ]
     log_path = workdir / f"sitl-{gcs_port}.log"
-    log = open(log_path, "w")  # noqa: SIM115 - closed with the process
+    log = open(log_path, "w")
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen(
         args, cwd=REPO, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env
