@@ -110,12 +110,15 @@ from simulator.layout import (
     X_VE,
     X_VN,
     X_W0,
+    Y_EUL0,
     Y_FSB_X,
     Y_FSB_Y,
     Y_FSB_Z,
     Y_IBATT,
+    Y_R00,
     Y_SOC,
     Y_T0,
+    Y_VB0,
     Y_VBATT,
     Y_VM0,
 )
@@ -529,8 +532,18 @@ def substep(x, u, p, dt, c, k1, k2, k3, k4, xt, vm, ifix, rm):
 
 
 @njit(cache=True, error_model="numpy")
+def all_finite(x):
+    """True if no entry of the 1-D array x is NaN or infinite."""
+    for v in x:
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy")
 def advance(x, u, p, dt, n):
-    """Advance one vehicle's state x in place by n physics steps of dt [s]."""
+    """Advance one vehicle's state x in place by n physics steps of dt [s]; returns whether
+    the resulting state is finite."""
     k1 = np.empty(NX)
     k2 = np.empty(NX)
     k3 = np.empty(NX)
@@ -543,6 +556,7 @@ def advance(x, u, p, dt, n):
     step_constants(p, dt, c)
     for _ in range(n):
         substep(x, u, p, dt, c, k1, k2, k3, k4, xt, vm, ifix, rm)
+    return all_finite(x)
 
 
 @njit(cache=True, error_model="numpy")
@@ -605,6 +619,22 @@ def outputs(x, u, p, y):
     y[Y_SOC] = state_of_charge(x, p)
     for k in range(3):
         y[Y_VM0 + k] = esc_voltage(p, u[U_WREF0 + k], x[X_W0 + k], u[U_EFF0 + k], vb)
+    for r in range(3):
+        for c in range(3):
+            y[Y_R00 + 3 * r + c] = rm[r, c]
+    vn = x[X_VN]
+    ve = x[X_VE]
+    vd = x[X_VD]
+    for c in range(3):
+        y[Y_VB0 + c] = rm[0, c] * vn + rm[1, c] * ve + rm[2, c] * vd
+    # ZYX Euler angles of the quaternion
+    qw = x[X_QW]
+    qx = x[X_QX]
+    qy = x[X_QY]
+    qz = x[X_QZ]
+    y[Y_EUL0] = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    y[Y_EUL0 + 1] = math.asin(min(1.0, max(-1.0, 2.0 * (qw * qy - qz * qx))))
+    y[Y_EUL0 + 2] = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 @njit(cache=True, error_model="numpy")

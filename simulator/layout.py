@@ -101,7 +101,10 @@ Y_VBATT = 6  # battery terminal voltage [V]
 Y_IBATT = 7  # battery current [A]
 Y_SOC = 8  # remaining charge 0..1
 Y_VM0 = 9  # motor terminal voltages from the ESCs [V]
-NY = 12
+Y_EUL0 = 12  # ZYX Euler angles (phi, theta, psi) [rad]
+Y_VB0 = 15  # velocity in body FRD [m/s]
+Y_R00 = 18  # rotation matrix body -> NED, row-major (9)
+NY = 27
 
 MODE_FAST = 0.0
 MODE_RK4 = 1.0

@@ -45,42 +45,59 @@ class SensorSample:
     gps_satellites: int
 
 
-def sample(
-    sp: SensorParams,
-    rng: np.random.Generator,
-    noise: bool,
-    omega_body_rad_s: np.ndarray,
-    specific_force_body_m_s2: np.ndarray,
-    rot_body_to_ned: np.ndarray,
-    position_ned_m: np.ndarray,
-    velocity_ned_m_s: np.ndarray,
-    ground_altitude_amsl_m: float,
-) -> SensorSample:
-    """Read all sensors once from the true quantities."""
-    mag = rot_body_to_ned.T @ np.asarray(sp.mag_field_ned_gauss)
-    alt = -float(position_ned_m[2])
-    gyro = omega_body_rad_s.copy()
-    acc = specific_force_body_m_s2.copy()
-    pos = position_ned_m.copy()
-    vel = velocity_ned_m_s.copy()
-    baro = alt
-    if noise:
-        # one draw of 16 normals per sample, in a fixed order, keeps runs reproducible
-        n = rng.standard_normal(16)
-        gyro += np.asarray(sp.gyro_bias_rad_s) + sp.gyro_noise_rad_s * n[0:3]
-        acc += np.asarray(sp.accel_bias_m_s2) + sp.accel_noise_m_s2 * n[3:6]
-        mag = mag + sp.mag_noise_gauss * n[6:9]
-        baro += sp.baro_bias_m + sp.baro_noise_m * n[9]
-        pos += sp.gps_position_noise_m * n[10:13]
-        vel += sp.gps_velocity_noise_m_s * n[13:16]
-    return SensorSample(
-        gyro_rad_s=gyro,
-        accel_m_s2=acc,
-        mag_gauss=mag,
-        baro_alt_m=baro,
-        baro_pressure_pa=isa_pressure_pa(ground_altitude_amsl_m + baro),
-        gps_position_ned_m=pos,
-        gps_velocity_ned_m_s=vel,
-        gps_fix=3,
-        gps_satellites=int(sp.gps_satellites),
-    )
+class SensorModel:
+    """All sensors of one vehicle: biases and noise levels from SensorParams, precomputed
+    as one 16-channel vector (gyro 3, accel 3, mag 3, baro 1, GPS position 3, GPS velocity 3)
+    so one draw and one fused update make a sample."""
+
+    def __init__(self, sp: SensorParams, ground_altitude_amsl_m: float) -> None:
+        self.params = sp
+        self.ground_altitude_amsl_m = float(ground_altitude_amsl_m)
+        self._mag_ned = np.array(sp.mag_field_ned_gauss, dtype=float)
+        self._bias = np.zeros(16)
+        self._bias[0:3] = sp.gyro_bias_rad_s
+        self._bias[3:6] = sp.accel_bias_m_s2
+        self._bias[9] = sp.baro_bias_m
+        self._std = np.empty(16)
+        self._std[0:3] = sp.gyro_noise_rad_s
+        self._std[3:6] = sp.accel_noise_m_s2
+        self._std[6:9] = sp.mag_noise_gauss
+        self._std[9] = sp.baro_noise_m
+        self._std[10:13] = sp.gps_position_noise_m
+        self._std[13:16] = sp.gps_velocity_noise_m_s
+        self._satellites = int(sp.gps_satellites)
+
+    def sample(
+        self,
+        rng: np.random.Generator,
+        noise: bool,
+        omega_body_rad_s: np.ndarray,
+        specific_force_body_m_s2: np.ndarray,
+        rot_body_to_ned: np.ndarray,
+        position_ned_m: np.ndarray,
+        velocity_ned_m_s: np.ndarray,
+    ) -> SensorSample:
+        """Read all sensors once from the true quantities (body FRD rates [rad/s], specific
+        force [m/s^2], rotation body -> NED, NED position [m] and velocity [m/s])."""
+        v = np.empty(16)
+        v[0:3] = omega_body_rad_s
+        v[3:6] = specific_force_body_m_s2
+        v[6:9] = rot_body_to_ned.T @ self._mag_ned
+        v[9] = -position_ned_m[2]
+        v[10:13] = position_ned_m
+        v[13:16] = velocity_ned_m_s
+        if noise:
+            # one draw of 16 normals per sample, in a fixed order, keeps runs reproducible
+            v += self._bias + self._std * rng.standard_normal(16)
+        baro = float(v[9])
+        return SensorSample(
+            gyro_rad_s=v[0:3],
+            accel_m_s2=v[3:6],
+            mag_gauss=v[6:9],
+            baro_alt_m=baro,
+            baro_pressure_pa=isa_pressure_pa(self.ground_altitude_amsl_m + baro),
+            gps_position_ned_m=v[10:13],
+            gps_velocity_ned_m_s=v[13:16],
+            gps_fix=3,
+            gps_satellites=self._satellites,
+        )

@@ -16,9 +16,9 @@ import numpy as np
 from simulator import kernel
 from simulator import layout as L
 from simulator.environment import Wind
-from simulator.frames import euler_from_quat, quat_from_euler, rotation_matrix
+from simulator.frames import quat_from_euler, rotation_matrix
 from simulator.params import SimParams, pack
-from simulator.sensors import SensorSample, sample
+from simulator.sensors import SensorModel, SensorSample
 from simulator.trim import hover_trim
 
 
@@ -152,6 +152,7 @@ class Simulation:
         self._u = np.zeros(L.NU)
         self._y = np.zeros(L.NY)
         self._y_valid = False
+        self._sensor_model = SensorModel(params.sensors, params.environment.ground_altitude_amsl_m)
         self.reset()
 
     # ------------------------------------------------------------------------------ state
@@ -216,21 +217,25 @@ class Simulation:
         negative, NaN or infinite commands are refused with ValueError.
         """
         n = self._substeps(dt_s)
-        w = np.asarray(w_ref_rad_s, dtype=float)
-        if w.shape != (3,):
-            raise ValueError(f"w_ref_rad_s: expected 3 values, got shape {w.shape}")
-        if not (np.all(np.isfinite(w)) and np.all(w >= 0.0)):
-            raise ValueError(f"w_ref_rad_s: must be finite and >= 0, got {w.tolist()}")
+        try:
+            w0, w1, w2 = (float(v) for v in w_ref_rad_s)
+        except (TypeError, ValueError):
+            shape = np.shape(w_ref_rad_s)
+            raise ValueError(f"w_ref_rad_s: expected 3 values, got shape {shape}") from None
+        # scalar checks: numpy's isfinite/all cost more than the 10 ms of physics itself
+        if not (math.isfinite(w0 + w1 + w2) and min(w0, w1, w2) >= 0.0):
+            raise ValueError(f"w_ref_rad_s: must be finite and >= 0, got {[w0, w1, w2]}")
         a = float(alpha_cmd_rad)
         if not math.isfinite(a):
             raise ValueError(f"alpha_cmd_rad: must be finite, got {alpha_cmd_rad!r}")
         u = self._u
-        u[L.U_WREF0 : L.U_WREF0 + 3] = w
+        u[L.U_WREF0] = w0
+        u[L.U_WREF0 + 1] = w1
+        u[L.U_WREF0 + 2] = w2
         u[L.U_ALPHA_CMD] = a
         u[L.U_WIND_N : L.U_WIND_D + 1] = self._wind.step(self.time_s, n * self._dt)
         x_before = self._x.copy()
-        kernel.advance(self._x, u, self._p, self._dt, n)
-        if not np.all(np.isfinite(self._x)):
+        if not kernel.advance(self._x, u, self._p, self._dt, n):
             self._x[:] = x_before
             raise SimulationDiverged(
                 f"state became non-finite during step at t = {self.time_s:.4f} s; rolled back"
@@ -260,16 +265,13 @@ class Simulation:
         """The true state now (copies; safe to keep)."""
         x = self._x
         y = self._outputs()
-        q = x[L.X_QW : L.X_QZ + 1].copy()
-        rm = rotation_matrix(q)
-        v_ned = x[L.X_VN : L.X_VD + 1].copy()
         return Truth(
             time_s=self.time_s,
             position_ned_m=x[L.X_PN : L.X_PD + 1].copy(),
-            velocity_ned_m_s=v_ned,
-            velocity_body_m_s=rm.T @ v_ned,
-            quaternion_wxyz=q,
-            euler_rad=euler_from_quat(q),
+            velocity_ned_m_s=x[L.X_VN : L.X_VD + 1].copy(),
+            velocity_body_m_s=y[L.Y_VB0 : L.Y_VB0 + 3].copy(),
+            quaternion_wxyz=x[L.X_QW : L.X_QZ + 1].copy(),
+            euler_rad=y[L.Y_EUL0 : L.Y_EUL0 + 3].copy(),
             omega_body_rad_s=x[L.X_P : L.X_R + 1].copy(),
             rotor_speed_rad_s=x[L.X_W0 : L.X_W0 + 3].copy(),
             motor_current_a=x[L.X_I0 : L.X_I0 + 3].copy(),
@@ -291,17 +293,14 @@ class Simulation:
         """One reading of every sensor now (noise drawn from the seeded sensor stream)."""
         x = self._x
         y = self._outputs()
-        q = x[L.X_QW : L.X_QZ + 1]
-        return sample(
-            self.params.sensors,
+        return self._sensor_model.sample(
             self._sensor_rng,
             self._noise,
-            x[L.X_P : L.X_R + 1].copy(),
-            y[L.Y_FSB_X : L.Y_FSB_Z + 1].copy(),
-            rotation_matrix(q),
-            x[L.X_PN : L.X_PD + 1].copy(),
-            x[L.X_VN : L.X_VD + 1].copy(),
-            self.params.environment.ground_altitude_amsl_m,
+            x[L.X_P : L.X_R + 1],
+            y[L.Y_FSB_X : L.Y_FSB_Z + 1],
+            y[L.Y_R00 : L.Y_R00 + 9].reshape(3, 3),
+            x[L.X_PN : L.X_PD + 1],
+            x[L.X_VN : L.X_VD + 1],
         )
 
     # ------------------------------------------------------------------------------ faults
