@@ -284,7 +284,16 @@ def _check_physics(p: SimParams) -> None:
             f"physics_dt_s: the 'rk4' reference must resolve the electrical time constant "
             f"({tau_e:.2e} s): needs <= {0.5 * tau_e:.2e} s, got {p.physics_dt_s:g}"
         )
-    from simulator.trim import max_steady_speed
+    from simulator.trim import max_steady_speed, motor_time_constant
+
+    tau_m = motor_time_constant(p)
+    if not (math.isfinite(tau_m) and tau_m > 0.0):
+        raise ParamsError("motor: these motor and ESC parameters give an unstable speed loop")
+    if p.integrator == "fast" and p.physics_dt_s > 0.25 * tau_m:
+        raise ParamsError(
+            f"physics_dt_s: {p.physics_dt_s:g} s does not resolve the rotor-speed lag "
+            f"({tau_m:.2e} s); needs <= {0.25 * tau_m:.2e} s"
+        )
 
     w_lim = max_steady_speed(p, p.battery.cells * 4.2)
     if p.max_rotor_speed_rad_s > w_lim:

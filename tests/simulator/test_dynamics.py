@@ -198,3 +198,24 @@ def test_euler_quaternion_round_trip():
     for _ in range(50):
         e = rng.uniform([-3.1, -1.5, -3.1], [3.1, 1.5, 3.1])
         np.testing.assert_allclose(euler_from_quat(quat_from_euler(*e)), e, atol=1e-12)
+
+
+def test_kernel_is_a_pure_function_of_its_arguments(realistic):
+    # advance() writes only the state it is given: inputs and parameters are untouched and the
+    # same arguments give the same state, whatever ran before
+    from simulator import hover_trim
+
+    t = hover_trim(realistic)
+    x0 = steady_state(realistic, t.w_rad_s, t.alpha_rad, euler=(t.roll_rad, 0.0, 0.0))
+    u = inputs(t.w_rad_s * 1.02, t.alpha_rad + 0.1)
+    pk = pack(realistic)
+    u_copy, p_copy = u.copy(), pk.copy()
+    xa = x0.copy()
+    assert advance(xa, u, pk, 1e-3, 500)
+    other = x0.copy()
+    advance(other, inputs(), pk, 1e-3, 100)
+    xb = x0.copy()
+    advance(xb, u, pk, 1e-3, 500)
+    np.testing.assert_array_equal(xa, xb)
+    np.testing.assert_array_equal(u, u_copy)
+    np.testing.assert_array_equal(pk, p_copy)

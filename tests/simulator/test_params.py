@@ -63,6 +63,7 @@ def test_toml_round_trip_and_layering(tmp_path):
         ("physics_dt_s = 0.1", "physics_dt_s: must be <= 0.005"),
         ("max_rotor_speed_rad_s = 5000.0", "exceeds what the motor reaches"),
         ("mass_kg = 5.0", "cannot lift"),
+        ("physics_dt_s = 0.005\n[motor]\nrotor_inertia_kg_m2 = 1e-6", "rotor-speed lag"),
         ('preset = "realistic"', "file says"),
         ("this is not toml", "not valid TOML"),
     ],
