@@ -31,8 +31,10 @@ Model (CONTROL_SPEC 1, with the physics it leaves out put back in):
 Integrators (P_MODE):
 
 * MODE_FAST (default, 1 ms): the stiff electrical state (L/R ~ 0.75 ms) is advanced exactly
-  (exponential solution with V and w held over the substep); everything else by RK4 using the
-  exact mean current over the substep. Stable at any step; error vs the reference is tested.
+  (exponential solution with V and w held over the substep, i.e. an ESC updating once per
+  substep); everything else by RK4 using the exact mean current over the substep. The current
+  never limits the step; params validation keeps the step below a quarter of the rotor-speed
+  lag and at most 5 ms. The error against the reference is measured in the tests.
 * MODE_RK4 (reference, 1e-4 s): classic RK4 on the whole state, the ESC evaluated at every
   stage (a continuous speed loop).
 """
