@@ -58,6 +58,8 @@ class Scenario:
     altitude0_m: float = 10.0
     overrides: dict = field(default_factory=dict)
     """Changes to the simulated vehicle only (the design keeps the nominal preset)."""
+    design_preset_overrides: dict = field(default_factory=dict)
+    """Changes that are not model errors (e.g. the physics step), applied to both."""
     disturbance: tuple[float, tuple[float, float, float]] | None = None
     """(time [s], body torque [N m]) switched on as a step."""
     roll_step: tuple[float, float] | None = None
@@ -95,6 +97,14 @@ SCENARIOS: dict[str, Callable[[], Scenario]] = {
         "realistic preset (0.9 kg, real inertia), 100 Hz control, same initial state",
         preset="realistic",
         ts_s=0.01,
+    ),
+    "realistic400": lambda: Scenario(
+        "realistic400",
+        "realistic scenario at the 400 Hz control option (physics at 0.5 ms)",
+        preset="realistic",
+        ts_s=0.0025,
+        overrides={"physics_dt_s": 0.0005},
+        design_preset_overrides={"physics_dt_s": 0.0005},
     ),
     "sensors": lambda: Scenario(
         "sensors",
@@ -143,7 +153,7 @@ def simulate(sc: Scenario, controller: str, progress: Callable[[float], None] | 
     from simulator import Simulation, load_params
 
     t_wall = time.perf_counter()
-    nominal = load_params(sc.preset)
+    nominal = load_params(sc.preset, overrides=sc.design_preset_overrides or None)
     plant = load_params(sc.preset, overrides=sc.overrides) if sc.overrides else nominal
     design = ControlDesign.from_sim_params(nominal, ts_s=sc.ts_s, **sc.design_overrides)
     fc = FlightControl(
@@ -181,9 +191,10 @@ def simulate(sc: Scenario, controller: str, progress: Callable[[float], None] | 
         est.update(sim.sensors(), RECORD_DT_S)
 
     n_ctrl = round(sc.duration_s / sc.ts_s)
-    n_sub = round(sc.ts_s / RECORD_DT_S)
-    if abs(n_sub * RECORD_DT_S - sc.ts_s) > 1e-12 or n_sub < 1:
-        raise ValueError(f"ts_s = {sc.ts_s} must be a multiple of {RECORD_DT_S} s")
+    rec_dt = min(RECORD_DT_S, sc.ts_s)
+    n_sub = round(sc.ts_s / rec_dt)
+    if abs(n_sub * rec_dt - sc.ts_s) > 1e-12:
+        raise ValueError(f"ts_s = {sc.ts_s} must be a multiple of {RECORD_DT_S} s or below it")
     sp0 = Setpoint((0.0, 0.0, 0.0), altitude_m=sc.altitude0_m)
     fc.reset(measure(), sp=sp0)
     cols = (
@@ -202,6 +213,7 @@ def simulate(sc: Scenario, controller: str, progress: Callable[[float], None] | 
         "w2",
         "w3",
         "alpha",
+        "ground",
     )
     rows: list[list[float]] = []
     ctl_t, ctl_rows, int_rows = [], [], []
@@ -223,6 +235,7 @@ def simulate(sc: Scenario, controller: str, progress: Callable[[float], None] | 
                 *v,
                 *w,
                 math.degrees(tr.alpha_rad),
+                1.0 if tr.on_ground else 0.0,
             ]
         )
 
@@ -245,9 +258,9 @@ def simulate(sc: Scenario, controller: str, progress: Callable[[float], None] | 
             ):
                 sim.set_disturbance_torque(sc.disturbance[1])
                 disturbed = True
-            sim.step(act.w_ref_rad_s, act.alpha_rad, RECORD_DT_S)
+            sim.step(act.w_ref_rad_s, act.alpha_rad, rec_dt)
             if est is not None:
-                est.update(sim.sensors(), RECORD_DT_S)
+                est.update(sim.sensors(), rec_dt)
             record()
         if progress is not None:
             progress((k + 1) / n_ctrl)
@@ -313,6 +326,12 @@ def signal_metrics(
     return out
 
 
+def _crash_time(run: Run) -> float | None:
+    """First time the airborne start ends on the ground [s], or None."""
+    hit = np.nonzero(run.data["ground"] > 0.5)[0]
+    return float(run.t[hit[0]]) if len(hit) else None
+
+
 def run_metrics(run: Run) -> list[dict]:
     """One record per signal of ``run`` (metrics plus control effort of the run)."""
     sc = run.scenario
@@ -330,6 +349,7 @@ def run_metrics(run: Run) -> list[dict]:
         "saturated_pct": run.saturated_pct,
         "alpha_peak_deg": float(np.max(np.abs(run.data["alpha"]))),
         "w_peak_rad_s": float(max(np.max(run.data[w]) for w in ("w1", "w2", "w3"))),
+        "crashed_at_s": _crash_time(run),
     }
     for s in SIGNALS:
         y = run.data[s] if s != "U" else run.data["U"]
@@ -407,6 +427,7 @@ def _unit(c: str) -> str:
         "w2": "rad_s",
         "w3": "rad_s",
         "alpha": "deg",
+        "ground": "bool",
     }[c]
 
 
@@ -630,6 +651,13 @@ def write_metrics(records: list[dict], scenarios: Sequence[Scenario], outdir: Pa
             cells.append(_fmt(r.get("meets_claim")) if "meets_claim" in r else "")
             lines.append("| " + " | ".join(cells) + " |")
         eff = {r["controller"]: r for r in records if r["scenario"] == sc.name}
+        for c, r in eff.items():
+            if r["crashed_at_s"] is not None:
+                lines += [
+                    "",
+                    f"**{LABELS[c]} crashed: the vehicle hit the ground at "
+                    f"t = {r['crashed_at_s']:.2f} s** (its later numbers mean nothing).",
+                ]
         lines += [
             "",
             "| controller | max L [N m] | max M [N m] | max N [N m] | sum u^2 Ts | "
