@@ -8,6 +8,7 @@ ArduPilot vehicle that sends its own debug values still gets sensible plots.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from gcs_tui.store import internals_group
@@ -55,6 +56,8 @@ def plot_groups(names: list[str]) -> list[PlotGroup]:
             axis = {"x": labels[0], "y": labels[1], "z": labels[2]}
             mem = tuple((m, axis.get(m[-1], m)) for m in members)
             key = (0, CHANNEL_ORDER.index(ch), KIND_ORDER.index(kind))
+            if kind == "E":  # the vehicle reports errors in SI units: rad, or m for altitude
+                title += " [m]" if ch == "h" else " [rad]"
             out.append(PlotGroup(key, f"{CHANNELS[ch]}: {title}", mem))
         else:
             mem = tuple((m, m[len(g) :].lstrip("_./:") or m) for m in members)
@@ -64,8 +67,9 @@ def plot_groups(names: list[str]) -> list[PlotGroup]:
 
 
 def summary_rows(latest: dict[str, float]) -> list[tuple[str, list[tuple[str, float]]]]:
-    """Dashboard rows: per channel its fuzzy gains (or ARST model) and tracking error, then
-    the latest values of any other group. RST coefficients stay on the internals screen."""
+    """Dashboard rows: per channel its fuzzy gains (or ARST model) and tracking error (in
+    degrees for the angle channels, metres for altitude), then the latest values of any other
+    group. RST coefficients stay on the internals screen."""
     per_channel: dict[str, list[tuple[str, float]]] = {}
     others: list[tuple[str, list[tuple[str, float]]]] = []
     for grp in plot_groups(list(latest)):
@@ -77,8 +81,9 @@ def summary_rows(latest: dict[str, float]) -> list[tuple[str, list[tuple[str, fl
         if kind in ("G", "A"):
             per_channel.setdefault(ch, [])[:0] = [(lb, latest[n]) for n, lb in grp.members]
         elif kind == "E":
+            scale = 1.0 if ch == "h" else 180.0 / math.pi
             per_channel.setdefault(ch, []).extend(
-                (lb, latest[n]) for n, lb in grp.members if lb == "e_track"
+                (lb, latest[n] * scale) for n, lb in grp.members if lb == "e_track"
             )
     rows = [(CHANNELS[ch], vals) for ch, vals in per_channel.items()]
     return rows + others

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from rich.table import Table
 from rich.text import Text
 from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
@@ -36,25 +35,28 @@ class InternalsSummary(Static):
             return
         self._last = v.internals
         if not v.internals:
-            self.update(Text("the vehicle sends no\nNAMED_VALUE_FLOAT yet", style="grey50"))
+            self.update(
+                Text("the vehicle sends no\nNAMED_VALUE_FLOAT yet", style="grey50"), layout=False
+            )
             return
-        tab = Table.grid(padding=(0, 1))
-        tab.add_column(style="bold cyan")
         rows = summary_rows(v.internals)
-        width = max((len(vals) for _, vals in rows), default=0)
-        for _ in range(width):
-            tab.add_column(justify="right")
+        t = Text()
         header_done = False
         for title, vals in rows:
             if not header_done and vals and vals[0][0] in ("G_R", "a1"):
-                heads = (SHORT_LABELS.get(lb, lb) for lb, _ in vals)
-                tab.add_row("", *(Text(h, style="grey62") for h in heads))
+                t.append(" " * 6)
+                for lb, _ in vals:
+                    t.append(f"{SHORT_LABELS.get(lb, lb):>7}", style="grey62")
+                t.append("\n")
                 header_done = True
-            tab.add_row(SHORT_LABELS.get(title, title), *(_short(val) for _, val in vals))
-        self.update(tab)
+            t.append(f"{SHORT_LABELS.get(title, title)[:6]:<6}", style="bold cyan")
+            for _, val in vals:
+                t.append(f"{_short(val):>7}")
+            t.append("\n")
+        self.update(t, layout=False)
 
 
-SHORT_LABELS = {"e_track": "err", "altitude": "alt"}
+SHORT_LABELS = {"e_track": "err", "altitude": "alt"}  # err: degrees (altitude: metres)
 
 
 def _short(val: float) -> str:

@@ -71,7 +71,7 @@ class PromptScreen(ModalScreen[str | None]):
             yield Label(self.question)
             yield Input(value=self.value, id="answer")
             yield Static("", classes="error", id="error")
-            yield Label("[grey50]Enter to accept, Escape to cancel[/]")
+            yield Label("[$text-muted]Enter to accept, Escape to cancel[/]")
 
     def on_input_submitted(self, event: Input.Submitted) -> None:
         text = event.value

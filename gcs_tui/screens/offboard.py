@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from rich.table import Table
 from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
@@ -197,17 +196,6 @@ class OffboardScreen(GcsScreen):
             plot.feed(
                 self.gcs.store.window([k for k, _ in plot.series], now_s - plot.window_s), now_s
             )
-        tab = Table.grid(padding=(0, 2))
-        tab.add_column(style="grey62")
-        tab.add_column(justify="right", style="bold magenta")
-        tab.add_column(justify="right", style="bold")
-        tab.add_row("", "target", "vehicle")
-        if s is not None:
-            r, p, y, t = s.target()
-            tab.add_row("roll", f"{r:+.1f}°", _d(v.roll_deg))
-            tab.add_row("pitch", f"{p:+.1f}°", _d(v.pitch_deg))
-            tab.add_row("yaw", f"{y:+.1f}°", _d(v.yaw_deg))
-            tab.add_row("thrust", f"{t:.2f}", "—" if v.thrust_sp is None else f"{v.thrust_sp:.2f}")
         state = Text()
         if s is not None and s.running:
             state.append(" STREAMING 20 Hz ", style="bold black on green")
@@ -219,11 +207,24 @@ class OffboardScreen(GcsScreen):
         state.append("   mode ")
         state.append(v.mode, style="bold cyan")
         state.append("  ARMED" if v.armed else "  disarmed", style="red" if v.armed else "green")
-        hint = Text(f"\n{self._message}\n←/→ roll  ↑/↓ pitch  [ ] yaw  +/- thrust  0 level  e type",
-                    style="grey62")  # fmt: skip
-        from rich.console import Group
-
-        self.query_one("#ostate", Static).update(Group(state, tab, hint))
+        state.append(f"\n\n{'':<8}{'target':>10}{'vehicle':>10}\n", style="grey62")
+        if s is not None:
+            r, p, y, t = s.target()
+            thrust = "—" if v.thrust_sp is None else f"{v.thrust_sp:.2f}"
+            for label, tgt, act in (
+                ("roll", f"{r:+.1f}°", _d(v.roll_deg)),
+                ("pitch", f"{p:+.1f}°", _d(v.pitch_deg)),
+                ("yaw", f"{y:+.1f}°", _d(v.yaw_deg)),
+                ("thrust", f"{t:.2f}", thrust),
+            ):
+                state.append(f"{label:<8}", style="grey62")
+                state.append(f"{tgt:>10}", style="bold magenta")
+                state.append(f"{act:>10}\n", style="bold")
+        state.append(
+            f"\n{self._message}\n←/→ roll  ↑/↓ pitch  [ ] yaw  +/- thrust  0 level  e type",
+            style="grey62",
+        )
+        self.query_one("#ostate", Static).update(state, layout=False)
 
 
 def _d(v: float | None) -> str:

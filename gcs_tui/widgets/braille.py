@@ -1,6 +1,7 @@
 """Line plots drawn with Unicode braille characters (2 x 4 dots per terminal cell).
 
-Pure functions: series in, Rich ``Text`` lines out, so they are testable without a terminal.
+Pure functions: series in, lines of (text, style) runs out, so they are testable without a
+terminal and turn into Textual strips without any markup parsing (see ``widgets.lines``).
 """
 
 from __future__ import annotations
@@ -9,7 +10,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from rich.text import Text
+
+Run = tuple[str, str]  # (text, Rich style string)
 
 # Dot bit for (column 0/1, row 0..3) inside a braille cell (Unicode U+2800 block).
 _BITS = np.array([[0x01, 0x02, 0x04, 0x40], [0x08, 0x10, 0x20, 0x80]], dtype=np.uint8)
@@ -80,7 +82,7 @@ def render_plot(
     min_span: float = 1.0,
     unit: str = "",
     y_range: tuple[float, float] | None = None,
-) -> list[Text]:
+) -> list[list[Run]]:
     """Plot lines: a 7-column y-axis gutter then the braille canvas, ``height`` rows."""
     gutter = 8
     cw = max(1, width - gutter)
@@ -94,7 +96,7 @@ def render_plot(
     else:
         y0, y1 = y_range
     bits, color = rasterize(traces, t0, t1, y0, y1, cw, height)
-    lines: list[Text] = []
+    lines: list[list[Run]] = []
     for r in range(height):
         if r == 0:
             label = _fmt(y1, y1 - y0)
@@ -104,21 +106,23 @@ def render_plot(
             label = _fmt((y0 + y1) / 2, y1 - y0)
         else:
             label = ""
-        line = Text(f"{label:>{gutter - 1}}", style="grey62")
-        line.append("│" if label == "" else "┤", style="grey42")
-        run_style: str | None = None
-        run = []
+        line: list[Run] = [
+            (f"{label:>{gutter - 1}}", "grey62"),
+            ("│" if label == "" else "┤", "grey42"),
+        ]
+        run_style = ""
+        run: list[str] = []
         for c in range(cw):
             b = int(bits[r, c])
             ch = chr(0x2800 + b) if b else " "
-            style = traces[color[r, c]].color if b else "grey23"
+            style = traces[color[r, c]].color if b else ""
             if style != run_style and run:
-                line.append("".join(run), style=run_style)
+                line.append(("".join(run), run_style))
                 run = []
             run_style = style
             run.append(ch)
         if run:
-            line.append("".join(run), style=run_style)
+            line.append(("".join(run), run_style))
         lines.append(line)
     return lines
 

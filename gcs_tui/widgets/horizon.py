@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from rich.text import Text
+Run = tuple[str, str]  # (text, Rich style string)
 
 SKY = "#2f6fb3"
 GROUND = "#8a5a2b"
@@ -15,14 +15,14 @@ PITCH_RANGE_DEG = 25.0  # half the screen height spans this much pitch
 def render_horizon(
     roll_deg: float | None, pitch_deg: float | None, width: int, height: int,
     roll_sp_deg: float | None = None, pitch_sp_deg: float | None = None,
-) -> list[Text]:  # fmt: skip
+) -> list[list[Run]]:  # fmt: skip
     """``height`` lines of a horizon for roll/pitch in degrees (FRD: roll right positive).
 
     Rolling right tilts the horizon counter-clockwise on screen; pitching up moves it down.
     A magenta ``◆`` marks where the setpoint attitude puts the aircraft's nose.
     """
     if roll_deg is None or pitch_deg is None or width < 5 or height < 3:
-        return [Text(" " * max(width, 0), style="on grey15") for _ in range(max(height, 0))]
+        return [[(" " * max(width, 0), "on grey15")] for _ in range(max(height, 0))]
     phi = math.radians(roll_deg)
     px_h = 2 * height
     cx, cy = (width - 1) / 2.0, (px_h - 1) / 2.0
@@ -33,36 +33,42 @@ def render_horizon(
         """Degrees above the horizon of screen pixel (x, y) (y grows downwards)."""
         return (-s * (x - cx) + c * -(y - cy)) / k + pitch_deg
 
-    lines: list[Text] = []
     marks = _ladder_cells(width, height, elevation)
     sp = None
     if roll_sp_deg is not None and pitch_sp_deg is not None:
         dp = (pitch_sp_deg - pitch_deg) * k
         sp = (round(cx), round((cy - dp) / 2.0))
+    mid_r, mid_c = height // 2, width // 2
+    plane = "━━┫●┣━━"
+    p0 = max(0, mid_c - len(plane) // 2)
+    lines: list[list[Run]] = []
     for row in range(height):
-        line = Text()
+        cells: list[Run] = []
         for col in range(width):
             top = elevation(col, 2 * row) >= 0
             bot = elevation(col, 2 * row + 1) >= 0
             ch, style = _cell(top, bot)
+            bg = SKY if top else GROUND
             if (row, col) in marks:
-                ch, style = marks[(row, col)], f"{LADDER} on {SKY if top else GROUND}"
+                ch, style = marks[(row, col)], f"{LADDER} on {bg}"
             if sp is not None and (col, row) == sp:
-                ch, style = "◆", f"bold magenta on {SKY if top else GROUND}"
-            line.append(ch, style=style)
-        lines.append(line)
-    mid_r = height // 2
-    mid_c = width // 2
-    plane = "━━┫●┣━━"
-    start = max(0, mid_c - len(plane) // 2)
-    row_text = lines[mid_r]
-    for i, ch in enumerate(plane):
-        col = start + i
-        if col < width:
-            bg = SKY if elevation(col, 2 * mid_r) >= 0 else GROUND
-            row_text = _replace(row_text, col, ch, f"bold yellow on {bg}")
-    lines[mid_r] = row_text
+                ch, style = "◆", f"bold magenta on {bg}"
+            if row == mid_r and p0 <= col < p0 + len(plane):
+                ch, style = plane[col - p0], f"bold yellow on {bg}"
+            cells.append((ch, style))
+        lines.append(_merge(cells))
     return lines
+
+
+def _merge(cells: list[Run]) -> list[Run]:
+    """Join neighbouring cells of the same style into one run."""
+    out: list[Run] = []
+    for ch, style in cells:
+        if out and out[-1][1] == style:
+            out[-1] = (out[-1][0] + ch, style)
+        else:
+            out.append((ch, style))
+    return out
 
 
 def _cell(top: bool, bot: bool) -> tuple[str, str]:
@@ -90,10 +96,3 @@ def _ladder_cells(width: int, height: int, elevation) -> dict[tuple[int, int], s
                 ):
                     marks[(row, col)] = "─"
     return marks
-
-
-def _replace(text: Text, col: int, ch: str, style: str) -> Text:
-    out = text[:col]
-    out.append(ch, style=style)
-    out.append_text(text[col + 1 :])
-    return out

@@ -2,18 +2,26 @@
 
 from __future__ import annotations
 
-from rich.table import Table
 from rich.text import Text
-from textual.widget import Widget
 from textual.widgets import Static
 
 from gcs_tui.store import GPS_FIX, LANDED_STATES, SEVERITY_NAMES, LogLine, VehicleView
 from gcs_tui.widgets.braille import Trace, render_plot
 from gcs_tui.widgets.horizon import render_horizon
+from gcs_tui.widgets.lines import LinesWidget
 
 AUTOPILOTS = {0: "generic", 3: "ArduPilot", 12: "PX4", 8: "none"}
-MAV_TYPES = {1: "fixed wing", 2: "quadrotor", 13: "hexarotor", 14: "octorotor", 15: "tricopter",
-             4: "helicopter", 10: "ground rover", 11: "boat", 6: "GCS"}  # fmt: skip
+MAV_TYPES = {
+    1: "fixed wing",
+    2: "quadrotor",
+    13: "hexarotor",
+    14: "octorotor",
+    15: "tricopter",
+    4: "helicopter",
+    10: "ground rover",
+    11: "boat",
+    6: "GCS",
+}
 SEVERITY_STYLE = {
     0: "bold white on red",
     1: "bold white on red",
@@ -24,7 +32,8 @@ SEVERITY_STYLE = {
     6: "white",
     7: "grey50",
 }
-SERIES_COLORS = ("cyan", "magenta", "yellow", "green", "bright_red", "bright_blue", "white")
+# Hex, so the same names work in Rich styles and in Textual markup (border legends).
+SERIES_COLORS = ("#00d7d7", "#ff5fff", "#ffd75f", "#5fd75f", "#ff5f5f", "#5f87ff", "#e4e4e4")
 
 
 def _num(v: float | None, fmt: str, unit: str = "") -> str:
@@ -46,7 +55,7 @@ class LinkPanel(Static):
         t.append(self.connection + "\n", style="bold")
         if error:
             t.append(error, style="bold red")
-            self.update(t)
+            self.update(t, layout=False)
             return
         if v.system_id is None:
             t.append("waiting for a vehicle heartbeat…\n", style="yellow")
@@ -66,7 +75,7 @@ class LinkPanel(Static):
         t.append(f"lost {v.lost}", style="yellow" if v.lost else "default")
         t.append("  ")
         t.append(f"bad {v.bad_data}", style="red" if v.bad_data else "default")
-        self.update(t)
+        self.update(t, layout=False)
 
 
 class VehiclePanel(Static):
@@ -82,7 +91,7 @@ class VehiclePanel(Static):
         t = Text()
         if v.system_id is None:
             t.append("no vehicle", style="grey50")
-            self.update(t)
+            self.update(t, layout=False)
             return
         if v.armed:
             t.append(" ARMED ", style="bold white on red")
@@ -115,7 +124,7 @@ class VehiclePanel(Static):
             t.append("flying" if v.landed_state == 2 else "armed", style="default")
         for reason in v.prearm_reasons[-2:]:
             t.append(f"\n{reason}", style="yellow")
-        self.update(t)
+        self.update(t, layout=False)
 
 
 class AttitudePanel(Static):
@@ -126,33 +135,53 @@ class AttitudePanel(Static):
     def __init__(self, **kw) -> None:
         super().__init__(**kw)
         self.border_title = "Attitude"
+        self._last: tuple = ()
 
     def show(self, v: VehicleView) -> None:
-        tab = Table.grid(padding=(0, 1))
-        tab.add_column(style="grey62")
-        tab.add_column(justify="right", style="bold")
-        tab.add_column(justify="right", style="magenta")
-        tab.add_column(justify="right", style="grey62")
-        tab.add_row("", "actual", "setpoint", "rate")
-        tab.add_row("roll", _num(v.roll_deg, "+.1f", "°"), _num(v.roll_sp_deg, "+.1f", "°"),
-                    _num(v.rollspeed_dps, "+.0f", "°/s"))  # fmt: skip
-        tab.add_row("pitch", _num(v.pitch_deg, "+.1f", "°"), _num(v.pitch_sp_deg, "+.1f", "°"),
-                    _num(v.pitchspeed_dps, "+.0f", "°/s"))  # fmt: skip
-        tab.add_row("yaw", _num(v.yaw_deg, "+.1f", "°"), _num(v.yaw_sp_deg, "+.1f", "°"),
-                    _num(v.yawspeed_dps, "+.0f", "°/s"))  # fmt: skip
-        tab.add_row("alt", _num(v.alt_m, ".2f", " m"), "vs", _num(v.climb_m_s, "+.2f", " m/s"))
+        rows = [
+            ("", "actual", "setpoint", "rate"),
+            (
+                "roll",
+                _num(v.roll_deg, "+.1f", "°"),
+                _num(v.roll_sp_deg, "+.1f", "°"),
+                _num(v.rollspeed_dps, "+.0f", "°/s"),
+            ),
+            (
+                "pitch",
+                _num(v.pitch_deg, "+.1f", "°"),
+                _num(v.pitch_sp_deg, "+.1f", "°"),
+                _num(v.pitchspeed_dps, "+.0f", "°/s"),
+            ),
+            (
+                "yaw",
+                _num(v.yaw_deg, "+.1f", "°"),
+                _num(v.yaw_sp_deg, "+.1f", "°"),
+                _num(v.yawspeed_dps, "+.0f", "°/s"),
+            ),
+            ("alt", _num(v.alt_m, ".2f", " m"), "vs", _num(v.climb_m_s, "+.2f", " m/s")),
+        ]
         pos = "—"
         if v.north_m is not None and v.east_m is not None:
             pos = f"N{v.north_m:+.1f} E{v.east_m:+.1f}"
-        tab.add_row("gs", _num(v.groundspeed_m_s, ".2f", " m/s"), "pos", pos)
+        rows.append(("gs", _num(v.groundspeed_m_s, ".2f", " m/s"), "pos", pos))
         if v.lat_deg is not None and v.lon_deg is not None:
-            tab.add_row(
-                "lat/lon", f"{v.lat_deg:.6f}", f"{v.lon_deg:.6f}", _num(v.heading_deg, ".0f", "°")
+            rows.append(
+                ("lat/lon", f"{v.lat_deg:.6f}", f"{v.lon_deg:.6f}", _num(v.heading_deg, ".0f", "°"))
             )
-        self.update(tab)
+        key = tuple(rows)
+        if key == self._last:
+            return  # unchanged: no repaint
+        self._last = key
+        t = Text()
+        for i, (label, a, b, c) in enumerate(rows):
+            t.append(f"{label:<8}", style="grey62")
+            t.append(f"{a:>10}", style="bold" if i else "grey62")
+            t.append(f"{b:>11}", style="magenta" if i and b not in ("vs", "pos") else "grey62")
+            t.append(f"{c:>13}\n" if c != pos else f"  {c}\n", style="grey62")
+        self.update(t, layout=False)
 
 
-class HorizonView(Widget):
+class HorizonView(LinesWidget):
     """The artificial horizon for the last attitude (and the setpoint marker)."""
 
     DEFAULT_CSS = "HorizonView { border: round $primary; }"
@@ -166,22 +195,27 @@ class HorizonView(Widget):
         att = (v.roll_deg, v.pitch_deg, v.roll_sp_deg, v.pitch_sp_deg)
         if att != self._att:
             self._att = att
-            self.refresh()
+            self.invalidate()
 
-    def render(self) -> Text:
-        w, h = self.content_size.width, self.content_size.height
+    def build(self, width: int, height: int) -> list:
         roll, pitch, rsp, psp = self._att
-        lines = render_horizon(roll, pitch, w, h, rsp, psp)
-        return Text("\n").join(lines)
+        return render_horizon(roll, pitch, width, height, rsp, psp)
 
 
-class PlotView(Widget):
+class PlotView(LinesWidget):
     """A scrolling plot of some store series over the last ``window_s`` seconds."""
 
     DEFAULT_CSS = "PlotView { border: round $primary-darken-1; height: 1fr; width: 1fr; }"
 
-    def __init__(self, title: str, series: list[tuple[str, str]], unit: str = "",
-                 min_span: float = 1.0, window_s: float = 20.0, **kw) -> None:  # fmt: skip
+    def __init__(
+        self,
+        title: str,
+        series: list[tuple[str, str]],
+        unit: str = "",
+        min_span: float = 1.0,
+        window_s: float = 20.0,
+        **kw,
+    ) -> None:
         super().__init__(**kw)
         self.title = title
         self.series = list(series)  # (store key, label)
@@ -202,25 +236,24 @@ class PlotView(Widget):
             last = "—" if d is None or len(d[1]) == 0 else _legend_value(d[1][-1])
             color = SERIES_COLORS[i % len(SERIES_COLORS)]
             legend.append(f"[{color}]━ {label} {last}[/]")
-        self.border_subtitle = "  ".join(legend) + (
-            f"  [grey50]{self.unit}, {self.window_s:.0f} s[/]"
-        )
-        self.refresh()
+        subtitle = "  ".join(legend) + f"  [#808080]{self.unit}, {self.window_s:.0f} s[/]"
+        if subtitle != self.border_subtitle:
+            self.border_subtitle = subtitle
+        self.invalidate()
 
-    def render(self) -> Text:
-        w, h = self.content_size.width, self.content_size.height
+    def build(self, width: int, height: int) -> list:
+        w, h = width, height
         if h <= 0:
-            return Text("")
+            return []
         traces = []
         for i, (key, label) in enumerate(self.series):
             d = self._data.get(key)
             if d is not None:
                 traces.append(Trace(d[0], d[1], SERIES_COLORS[i % len(SERIES_COLORS)], label))
         if not traces:
-            return Text("no data yet", style="grey50")
+            return [[("no data yet", "grey50")]]
         t1 = self._now
-        lines = render_plot(traces, t1 - self.window_s, t1, w, h, self.min_span, self.unit)
-        return Text("\n").join(lines)
+        return render_plot(traces, t1 - self.window_s, t1, w, h, self.min_span, self.unit)
 
 
 def _legend_value(v: float) -> str:

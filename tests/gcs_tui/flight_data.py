@@ -49,6 +49,27 @@ def quat(roll: float, pitch: float, yaw: float) -> list[float]:
     ]
 
 
+def fhybrid_vectors(t: float, err_deg: dict[str, float]) -> list[tuple[float, object]]:
+    """trirotor-sitl's DEBUG_VECT convention per channel: G (G_R, G_S, G_T), E (e_mit,
+    e_track, y_m), S (s0, s1, s2), RT (r0, r1, t0); the gains rise with the error as the
+    fuzzy supervisor's surface does around (0, 0)."""
+    us = int(t * 1e6)
+    out = []
+    for ch, e in err_deg.items():
+        a = min(abs(e), 5.0) / 5.0
+        vecs = {
+            "G": (0.667 + 0.2 * a, 0.5 + 0.3 * a, 0.5 - 0.2 * a),
+            "E": (0.01 * e, math.radians(e), 0.0),
+            "S": (4.355 + 0.1 * a, -7.46 - 0.1 * a, 3.133),
+            "RT": (-1.319, 0.448, 0.071 + 0.01 * a),
+        }
+        for kind, (x, y, z) in vecs.items():
+            out.append(
+                (t, mavlink2.MAVLink_debug_vect_message(f"{kind}.{ch}".encode(), us, x, y, z))
+            )
+    return out
+
+
 def flight(duration_s: float = 20.0, att_hz: float = 50.0) -> list[tuple[float, object]]:
     """(time [s], message) pairs of a hover at 10 m with a 5 deg roll step at t = 5 s.
 
@@ -92,24 +113,9 @@ def flight(duration_s: float = 20.0, att_hz: float = 50.0) -> list[tuple[float, 
                 )
             )
             out.append((t, mavlink2.MAVLink_vfr_hud_message(0.0, 0.11, 30, 52, 488 + alt, 0.06)))
-            e = math.degrees(sp - roll)
-            out.append(
-                (t, mavlink2.MAVLink_named_value_float_message(ms(t), b"GR_roll", 0.667 - 0.03 * e))
-            )
-            out.append(
-                (t, mavlink2.MAVLink_named_value_float_message(ms(t), b"GS_roll", 0.5 + 0.04 * e))
-            )
-            out.append(
-                (t, mavlink2.MAVLink_named_value_float_message(ms(t), b"GT_roll", 0.5 + 0.02 * e))
-            )
-            out.append(
-                (
-                    t,
-                    mavlink2.MAVLink_debug_vect_message(
-                        b"th_r", ms(t) * 1000, 0.21 + 0.01 * e, -0.05, 0.0
-                    ),
-                )
-            )
+            e = math.degrees(sp - roll)  # roll tracking error [deg]
+            out += fhybrid_vectors(t, {"phi": e, "the": -math.degrees(pitch), "psi": 0.0, "h": 0.0})
+            out.append((t, mavlink2.MAVLink_named_value_float_message(ms(t), b"cpu_load", 0.31)))
         if k % int(att_hz) == 0:
             out.append((t, heartbeat()))
             out.append(

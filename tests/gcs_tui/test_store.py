@@ -29,7 +29,9 @@ def test_vehicle_state_after_a_recorded_flight(recorded):
     assert (v.battery_v, v.battery_pct, v.gps_fix, v.gps_sats) == (11.87, 87.0, 3, 12)
     assert v.landed_state == 2 and v.prearm_ok is True
     assert v.lat_deg == pytest.approx(47.397742) and v.lon_deg == pytest.approx(8.545594)
-    assert set(v.internals) == {"GR_roll", "GS_roll", "GT_roll", "th_r.x", "th_r.y", "th_r.z"}
+    assert len(v.internals) == 4 * 4 * 3 + 1  # 16 F-Hybrid vectors and one named value
+    assert v.internals["G.phi.x"] == pytest.approx(0.667, abs=1e-3)  # G_R back at rest
+    assert v.internals["cpu_load"] == pytest.approx(0.31)
 
 
 def test_plot_series_are_decimated_to_50_hz_and_windowed(recorded):

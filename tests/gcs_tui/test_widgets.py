@@ -33,8 +33,8 @@ def test_samples_outside_the_window_and_degenerate_ranges_draw_nothing():
 def test_render_plot_fills_exactly_its_box():
     t = np.linspace(0, 5, 50)
     lines = render_plot([Trace(t, np.sin(t), "cyan"), Trace(t, np.cos(t), "magenta")], 0, 5, 40, 6)
-    assert len(lines) == 6 and all(len(line) == 40 for line in lines)
-    assert lines[0].plain.strip().startswith("1.")  # top label near the maximum
+    assert len(lines) == 6 and all(len(plain(line)) == 40 for line in lines)
+    assert plain(lines[0]).strip().startswith("1.")  # top label near the maximum
 
 
 def test_nice_range_keeps_a_minimum_span():
@@ -42,18 +42,20 @@ def test_nice_range_keeps_a_minimum_span():
     assert hi - lo == pytest.approx(2.16) and (lo + hi) / 2 == 5.0
 
 
-def _style(line, col):
-    for span in line.spans:
-        if span.start <= col < span.end:
-            return span.style
-    return ""
+def plain(line) -> str:
+    return "".join(text for text, _ in line)
+
+
+def styles(line) -> list[str]:
+    """The style of every cell of a line of (text, style) runs."""
+    return [style for text, style in line for _ in text]
 
 
 def _sky_ground(lines, cols):
     sky = ground = 0
     for line in lines:
         for col in cols:
-            s = str(_style(line, col))
+            s = styles(line)[col]
             if s == f"on {SKY}":
                 sky += 1
             elif s == f"on {GROUND}":
@@ -84,4 +86,4 @@ def test_pitch_up_moves_the_horizon_down():
 
 def test_no_attitude_draws_a_blank_box():
     lines = render_horizon(None, None, 10, 3)
-    assert [line.plain for line in lines] == [" " * 10] * 3
+    assert [plain(line) for line in lines] == [" " * 10] * 3
