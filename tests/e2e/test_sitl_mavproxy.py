@@ -1,0 +1,67 @@
+"""MAVProxy 1.8.75 headless under a pty (pexpect) against the real emulator.
+
+MAVProxy first asks for ``@PARAM/param.pck`` over MAVLink FTP; the vehicle NAKs it at once so
+MAVProxy falls back to PARAM_REQUEST_LIST. ``mode NAME`` cannot work against any PX4-identity
+vehicle with this MAVProxy (it passes pymavlink's PX4 mode tuple where a number is expected:
+"required argument is not a float"), so the mode change uses the documented raw command
+``long DO_SET_MODE 1 <main> <sub>`` and the test checks that MAVProxy names the new mode.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.e2e
+
+
+def _mavproxy(sitl, tmp_path):
+    import pexpect
+
+    exe = os.path.join(os.path.dirname(sys.executable), "mavproxy.py")
+    child = pexpect.spawn(
+        sys.executable,
+        [
+            exe,
+            f"--master=udpin:127.0.0.1:{sitl.gcs_port}",
+            f"--state-basedir={tmp_path}",
+            "--nowait",
+            "--default-modules=param,cmdlong,arm,mode,misc,signing,log,wp,link,rally",
+        ],
+        encoding="utf-8",
+        timeout=30,
+        env=dict(os.environ, TERM="dumb", PYTHONUNBUFFERED="1"),
+        dimensions=(50, 200),
+    )
+    child.logfile_read = open(tmp_path / "mavproxy.out", "w")
+    return child
+
+
+def test_mavproxy_online_params_set_arm_and_mode(sitl_factory, tmp_path):
+    sitl = sitl_factory(speedup="1")
+    child = _mavproxy(sitl, tmp_path)
+    try:
+        child.expect("online system 1")
+        child.expect(r"Received (\d+) parameters")
+        n = int(child.match.group(1))
+        assert n > 60
+        child.sendline("param set SIM_WIND_N 2.5")
+        child.expect(r"SIM_WIND_N\s+2\.5")
+        child.sendline("param show SIM_WIND_N")
+        child.expect(r"SIM_WIND_N\s+2\.5")
+        child.sendline("param set SIM_WIND_N 999")  # out of range: refused, value unchanged
+        child.expect("refused SIM_WIND_N")
+        child.sendline("arm throttle")
+        child.expect("COMPONENT_ARM_DISARM: ACCEPTED")
+        child.expect("ARMED")
+        child.sendline("long DO_SET_MODE 1 2 0")  # ALTCTL (PX4 main mode 2)
+        child.expect("DO_SET_MODE: ACCEPTED")
+        child.expect("Mode ALTCTL")  # MAVProxy decoded the heartbeat by name
+        child.sendline("disarm")
+        child.expect("COMPONENT_ARM_DISARM: ACCEPTED")
+        child.expect("DISARMED")
+    finally:
+        child.sendline("exit")
+        child.close(force=True)
