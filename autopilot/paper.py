@@ -742,6 +742,117 @@ def reproduce(
     return records
 
 
+def _linear_response(
+    gain_k: float,
+    tau_s: float,
+    delay: int,
+    y0: float,
+    duration_s: float,
+    ctrl: str,
+    design: ControlDesign,
+    sub: int = 20,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Regulation from y0 of the roll channel on the continuous plant ``K / (s^2 (tau s + 1))``
+    (tau = 0: a double integrator) with ``delay`` samples of input delay, under ZOH; returns
+    the dense response (``sub`` points per sample), exact between samples."""
+    from scipy.linalg import expm
+
+    from autopilot.control.controllers import make_controller
+
+    ts = design.ts_s
+    if tau_s > 0.0:
+        a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0 / tau_s]])
+        b = np.array([0.0, 0.0, gain_k / tau_s])
+    else:
+        a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+        b = np.array([0.0, gain_k, 0.0])
+    h = ts / sub
+    m = np.zeros((4, 4))
+    m[:3, :3] = a * h
+    m[:3, 3] = b * h
+    e = expm(m)
+    phi, gam = e[:3, :3], e[:3, 3]
+    c = make_controller(ctrl, design)
+    c.reset(np.array([y0, 0.0, 0.0, 0.0]))
+    x = np.array([y0, 0.0, 0.0])
+    pending = [0.0] * delay
+    n = round(duration_s / ts)
+    t_out, y_out = [0.0], [y0]
+    for k in range(n):
+        u = float(c.step(np.array([x[0], 0.0, 0.0, 0.0]), np.zeros(4))[0])
+        pending.append(u)
+        u_now = pending.pop(0)
+        for j in range(sub):
+            x = phi @ x + gam * u_now
+            t_out.append(k * ts + (j + 1) * h)
+            y_out.append(x[0])
+    return np.array(t_out), np.array(y_out)
+
+
+def linear_checks() -> list[dict]:
+    """Single-axis linear checks (roll, Table-5 Ix, tau_m = 0.03 s), dense between samples.
+
+    Shows what the design-model choice does: the ZOH model (deg B = 2) on its exact plant and
+    with a 43 % gain error, and the paper's deg B = 1 reading (a double integrator with one
+    sample of delay) on its own plant and on the real (lagged, undelayed) one.
+    """
+    ix, tau = 0.3105, 0.03
+    k = 1.0 / ix
+    rows = []
+    for ts in (0.2, 0.01):
+        inertia = (ix, 0.2112, 0.2215)
+        d_zoh = ControlDesign.from_vehicle(0.785, inertia, tau, ts_s=ts)
+        cases = [("ZOH model, exact plant", d_zoh, k, tau, 0, "fhybrid")]
+        for fac, txt in ((1.43, "+43 %"), (0.7, "-30 %")):
+            for name in ("fhybrid", "arst"):
+                cases.append(
+                    (f"ZOH model, plant gain {txt} ({LABELS[name]})", d_zoh, fac * k, tau, 0, name)
+                )
+            d_rst = d_zoh.with_(adapt_gain=1e-9)
+            cases.append(
+                (f"ZOH model, plant gain {txt} (RST alone)", d_rst, fac * k, tau, 0, "fhybrid")
+            )
+        if ts >= 0.1:
+            d_lit = ControlDesign.from_vehicle(0.785, inertia, tau, ts_s=ts, model="paper_literal")
+            cases.append(
+                ("paper_literal (deg B = 1) on its own plant", d_lit, k, 0.0, 1, "fhybrid")
+            )
+            cases.append(("paper_literal design on the real plant", d_lit, k, tau, 0, "fhybrid"))
+        for label, d, kk, tt, delay, ctrl in cases:
+            t, y = _linear_response(kk, tt, delay, 1.0, 5.0, ctrl, d)
+            m = signal_metrics(t, y, 0.0, 0.0)
+            rows.append(
+                {
+                    "ts_s": ts,
+                    "case": label,
+                    "settling_s": m["settling_s"],
+                    "overshoot_pct": m["overshoot_pct"],
+                    "e_ss": m["e_ss"],
+                }
+            )
+    return rows
+
+
+def write_linear(outdir: Path) -> list[dict]:
+    rows = linear_checks()
+    lines = [
+        "# Linear single-axis checks (roll, Ix = 0.3105 kg m^2, tau_m = 0.03 s)",
+        "",
+        "Unit initial roll, regulation; exact continuous response between samples.",
+        "",
+        "| Ts [s] | case | 2 % settling [s] | overshoot [%] |",
+        "|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['ts_s']} | {r['case']} | {_fmt(r['settling_s'], 2)} | "
+            f"{_fmt(r['overshoot_pct'], 1)} |"
+        )
+    (outdir / "linear.md").write_text("\n".join(lines) + "\n")
+    (outdir / "linear.json").write_text(json.dumps(rows, indent=1))
+    return rows
+
+
 ABLATIONS: tuple[tuple[str, str, str, dict], ...] = (
     ("F-Hybrid (as reported)", "fhybrid", "", {}),
     ("RST alone (no adaptation)", "fhybrid", "", {"design_overrides": {"adapt_gain": 1e-9}}),
@@ -858,6 +969,7 @@ def main(argv: list[str] | None = None) -> int:
         reproduce(args.out, names, figures=not args.no_figures)
         if args.ablations:
             ablations(args.out, names)
+            write_linear(args.out)
     except OSError as exc:
         print(f"trirotor-paper: cannot write to {args.out}: {exc}", file=sys.stderr)
         return 1

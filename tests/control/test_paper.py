@@ -159,3 +159,20 @@ def test_bad_output_dir_refused(tmp_path, capsys):
         paper.main(["--out", str(blocker / "sub"), "--scenario", "tracking", "--no-figures"]) == 1
     )
     assert "cannot write" in capsys.readouterr().err
+
+
+def test_linear_checks_reproduce_the_spec_figures():
+    """CONTROL_SPEC §5's single-axis numbers (computed independently of this code)."""
+    rows = {(r["ts_s"], r["case"]): r for r in paper.linear_checks()}
+    exact = rows[(0.2, "ZOH model, exact plant")]
+    assert exact["settling_s"] == pytest.approx(1.06, abs=0.015)
+    assert exact["overshoot_pct"] < 0.01
+    assert rows[(0.01, "ZOH model, exact plant")]["settling_s"] == pytest.approx(1.07, abs=0.015)
+    low = rows[(0.2, "ZOH model, plant gain -30 % (RST alone)")]
+    assert low["settling_s"] == pytest.approx(2.07, abs=0.05)
+    assert low["overshoot_pct"] == pytest.approx(9.0, abs=0.5)
+    low100 = rows[(0.01, "ZOH model, plant gain -30 % (RST alone)")]
+    assert low100["settling_s"] == pytest.approx(1.44, abs=0.02)
+    assert low100["overshoot_pct"] == pytest.approx(3.1, abs=0.2)
+    # the paper's deg B = 1 model only works on a plant that really has a sample of delay
+    assert rows[(0.2, "paper_literal design on the real plant")]["settling_s"] is None
