@@ -255,3 +255,34 @@ def test_takeoff_altitude_check_and_in_air_rule():
     assert in_air(VehicleView(armed=True, alt_m=3.0)) and not in_air(
         VehicleView(armed=False, alt_m=3.0)
     )
+
+
+@pytest.mark.asyncio
+async def test_a_vehicle_that_never_answers_is_waited_for_and_commands_say_so():
+    port = free_port()  # nothing listens there
+    store = TelemetryStore()
+    client = MavClient(parse_connection(f"udpout:127.0.0.1:{port}"), store)
+    client.start()
+    app = GcsApp(store, client, f"udpout:127.0.0.1:{port}")
+    async with app.run_test(size=SIZE) as pilot:
+        banner = app.screen.query_one(LinkBanner)
+        assert await until(pilot, lambda: "waiting for a vehicle heartbeat" in str(banner.render()))
+        await pilot.press("a")
+        assert await until(
+            pilot, lambda: any("no vehicle heartbeat" in ln.text for ln in store.messages_after(0))
+        )
+        assert app.is_running
+
+
+@pytest.mark.asyncio
+async def test_parameter_filter_narrows_the_table(live):
+    app, _ = live
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("3")
+        table = app.screen.query_one(DataTable)
+        assert await until(pilot, lambda: table.row_count == 3)
+        await pilot.press("slash", "t", "h", "r")
+        assert await until(pilot, lambda: table.row_count == 1)
+        assert table.get_row_at(0)[0] == "MPC_THR_HOVER"
+        await pilot.press("escape")
+        assert app.screen.focused is table
