@@ -32,7 +32,9 @@ Integrators (P_MODE):
 
 * MODE_FAST (default, 1 ms): the stiff electrical state (L/R ~ 0.75 ms) is advanced exactly
   (exponential solution with V and w held over the substep, i.e. an ESC updating once per
-  substep); everything else by RK4 using the exact mean current over the substep. The current
+  substep); everything else by Kutta's third-order Runge-Kutta using the exact mean current
+  over the substep (at 1 ms its truncation error, ~1e-11 relative over seconds, is far below
+  the splitting error of holding V, so RK4's fourth stage would buy nothing). The current
   never limits the step; params validation keeps the step below a quarter of the rotor-speed
   lag and at most 5 ms. The error against the reference is measured in the tests.
 * MODE_RK4 (reference, 1e-4 s): classic RK4 on the whole state, the ESC evaluated at every
@@ -254,7 +256,7 @@ def rhs(x, u, p, vm, v_batt, i_fixed, fast, dx, a0=0.0, s0=0.0, c0=1.0):
     kt = p[P_KT]
     beta = p[P_BETA]
 
-    # --- attitude: RK4 stages leave |q| slightly off 1; the rotation of q/|q| is the matrix
+    # --- attitude: Runge-Kutta stages leave |q| slightly off 1; the rotation of q/|q| is the matrix
     # below with 2 replaced by 2/|q|^2 (no square root needed)
     qw = x[X_QW]
     qx = x[X_QX]
@@ -376,11 +378,18 @@ def rhs(x, u, p, vm, v_batt, i_fixed, fast, dx, a0=0.0, s0=0.0, c0=1.0):
     dx[X_QY] = 0.5 * (qw * qr + qz * pr - qx * rr)
     dx[X_QZ] = 0.5 * (qw * rr + qx * qr - qy * pr)
 
-    # held over the substep, advanced outside the RK4 (battery exactly, contact by constraint)
+    # held over the substep, advanced outside Runge-Kutta (battery exactly, contact by constraint)
     dx[X_BQ] = 0.0
     dx[X_BV1] = 0.0
     dx[X_BI] = 0.0
     dx[X_GROUND] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def rhs_ref(x, u, p, vm, v_batt, i_fixed, dx, a0, s0, c0):
+    """rhs in reference mode (ESC and currents live), as an ordinary call: the reference
+    integrator is not the hot path, so it need not carry four inlined copies."""
+    rhs(x, u, p, vm, v_batt, i_fixed, False, dx, a0, s0, c0)
 
 
 @njit(cache=True, error_model="numpy")
@@ -473,22 +482,36 @@ def substep(x, u, p, dt, c, k1, k2, k3, k4, xt, vm, ifix, rm):
         for k in range(3):
             ifix[k] = x[X_I0 + k]
 
-    # classic RK4 over the state (currents frozen at their substep mean in fast mode)
     a0 = x[X_ALPHA]
     s0 = math.sin(a0)
     c0 = math.cos(a0)
-    rhs(x, u, p, vm, vb, ifix, fast, k1, a0, s0, c0)
-    for j in range(NX):
-        xt[j] = x[j] + 0.5 * dt * k1[j]
-    rhs(xt, u, p, vm, vb, ifix, fast, k2, a0, s0, c0)
-    for j in range(NX):
-        xt[j] = x[j] + 0.5 * dt * k2[j]
-    rhs(xt, u, p, vm, vb, ifix, fast, k3, a0, s0, c0)
-    for j in range(NX):
-        xt[j] = x[j] + dt * k3[j]
-    rhs(xt, u, p, vm, vb, ifix, fast, k4, a0, s0, c0)
-    for j in range(NX):
-        x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+    if fast:
+        # Kutta's third-order method (currents frozen at their exact substep mean). Its
+        # truncation error at 1 ms is far below the splitting error of holding V over the
+        # substep, and it needs one right-hand side less than RK4.
+        rhs(x, u, p, vm, vb, ifix, True, k1, a0, s0, c0)
+        for j in range(NX):
+            xt[j] = x[j] + 0.5 * dt * k1[j]
+        rhs(xt, u, p, vm, vb, ifix, True, k2, a0, s0, c0)
+        for j in range(NX):
+            xt[j] = x[j] + dt * (2.0 * k2[j] - k1[j])
+        rhs(xt, u, p, vm, vb, ifix, True, k3, a0, s0, c0)
+        for j in range(NX):
+            x[j] += dt / 6.0 * (k1[j] + 4.0 * k2[j] + k3[j])
+    else:
+        # reference: classic RK4 on the whole state
+        rhs_ref(x, u, p, vm, vb, ifix, k1, a0, s0, c0)
+        for j in range(NX):
+            xt[j] = x[j] + 0.5 * dt * k1[j]
+        rhs_ref(xt, u, p, vm, vb, ifix, k2, a0, s0, c0)
+        for j in range(NX):
+            xt[j] = x[j] + 0.5 * dt * k2[j]
+        rhs_ref(xt, u, p, vm, vb, ifix, k3, a0, s0, c0)
+        for j in range(NX):
+            xt[j] = x[j] + dt * k3[j]
+        rhs_ref(xt, u, p, vm, vb, ifix, k4, a0, s0, c0)
+        for j in range(NX):
+            x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
     if fast:
         x[X_I0] = i_new0

@@ -80,7 +80,7 @@ P_BR0 = 23  # battery ohmic resistance [ohm]
 P_BR1 = 24  # battery polarisation resistance [ohm]
 P_BC1 = 25  # battery polarisation capacitance [F]
 P_AVIONICS_A = 26  # constant avionics draw [A]
-P_MODE = 27  # integrator: 0.0 = fast (exact current, RK4 body), 1.0 = full RK4 reference
+P_MODE = 27  # integrator: 0.0 = fast (exact current, RK3 rest), 1.0 = full RK4 reference
 # reciprocals packed once (the step multiplies instead of dividing); pack() keeps them in sync
 P_INV_MASS = 28  # 1 / mass [1/kg]
 P_INV_IX = 29  # 1 / Ix [1/(kg m^2)]

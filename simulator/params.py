@@ -121,7 +121,7 @@ class SimParams:
     gyroscopic: bool = _f("rotor gyroscopic torques on", kind="bool")
     physics_dt_s: float = _f("fixed physics step [s]", lo=1e-6, hi=5e-3)
     integrator: str = _f(
-        "'fast' (exact current + RK4, 1 ms) or 'rk4' (full RK4 reference, use 1e-4 s)",
+        "'fast' (exact current + RK3, 1 ms) or 'rk4' (full RK4 reference, use 1e-4 s)",
         kind="str",
         choices=("fast", "rk4"),
     )
