@@ -136,8 +136,6 @@ class GcsApp(App):
     def log_line(self, severity: int, text: str) -> None:
         self.store.log(severity, text, self.clock(), source="gcs")
 
-    log_ = log_line
-
     def run_txn(
         self,
         label: str,

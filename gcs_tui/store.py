@@ -16,6 +16,9 @@ from typing import Any
 
 import numpy as np
 
+from gcs_tui.commands import command_name
+from gcs_tui.modes import decode_mode
+
 MAV_COMP_ID_AUTOPILOT1 = 1
 MAV_TYPE_GCS = 6
 MAV_SYS_STATUS_PREARM_CHECK = 0x10000000
@@ -274,8 +277,6 @@ class TelemetryStore:
         self._seq[key] = seq
 
     def _heartbeat(self, msg: Any, now_s: float) -> None:
-        from gcs_tui.modes import decode_mode
-
         if msg.get_srcComponent() != MAV_COMP_ID_AUTOPILOT1 or msg.type == MAV_TYPE_GCS:
             return  # QGC's rule: only the autopilot component defines the vehicle
         v = self._view
@@ -327,8 +328,6 @@ class TelemetryStore:
         self._log.append(LogLine(self._log_seq, now_s, int(msg.severity), text, "vehicle"))
 
     def _command_ack(self, msg: Any, now_s: float) -> None:
-        from gcs_tui.commands import command_name
-
         result = MAV_RESULT.get(msg.result, str(msg.result))
         sev = 6 if msg.result in (0, 5) else 4 if msg.result == 1 else 3
         self._log_seq += 1

@@ -86,6 +86,7 @@ class OffboardScreen(GcsScreen):
     def __init__(self) -> None:
         super().__init__()
         self._target_set = False
+        self._was_streaming = False
         self._message = "Space streams the setpoint below; o also switches to OFFBOARD."
 
     def on_mount(self) -> None:
@@ -99,7 +100,7 @@ class OffboardScreen(GcsScreen):
     def on_screen_suspend(self) -> None:
         if self.streamer is not None and self.streamer.running:
             self.streamer.stop("left the offboard screen")
-            self.gcs.log(5, "offboard streaming stopped: left the offboard screen")
+            self.gcs.log_line(5, "offboard streaming stopped: left the offboard screen")
 
     def _init_target(self) -> None:
         """Start from the current attitude (yaw) and the vehicle's hover thrust if it has one."""
@@ -168,7 +169,7 @@ class OffboardScreen(GcsScreen):
             return
         if s.running:
             s.stop("stopped by the pilot")
-            self.gcs.log(5, "offboard streaming stopped by the pilot")
+            self.gcs.log_line(5, "offboard streaming stopped by the pilot")
             return
         self._start()
 
@@ -182,7 +183,7 @@ class OffboardScreen(GcsScreen):
         except NoVehicleError as exc:
             self._message = str(exc)
             return False
-        self.gcs.log(6, "offboard streaming SET_ATTITUDE_TARGET at 20 Hz")
+        self.gcs.log_line(6, "offboard streaming SET_ATTITUDE_TARGET at 20 Hz")
         return True
 
     def action_offboard(self) -> None:
@@ -191,6 +192,11 @@ class OffboardScreen(GcsScreen):
 
     def redraw(self, v: VehicleView, now_s: float) -> None:
         s = self.streamer
+        streaming = s is not None and s.running
+        if self._was_streaming and not streaming and s is not None and s.stop_reason:
+            if s.stop_reason not in ("stopped by the pilot", "left the offboard screen"):
+                self.gcs.log_line(4, f"offboard streaming stopped: {s.stop_reason}")
+        self._was_streaming = streaming
         self.query_one(HorizonView).show(v)
         for plot in self.query(PlotView):
             plot.feed(

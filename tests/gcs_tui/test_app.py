@@ -209,6 +209,9 @@ async def test_offboard_streaming_stops_when_leaving_the_screen(live):
         await pilot.press("1")
         await pilot.pause(0.1)
         assert not streamer.running and streamer.stop_reason == "left the offboard screen"
+        texts = [ln.text for ln in app.store.messages_after(0)]
+        assert "offboard streaming SET_ATTITUDE_TARGET at 20 Hz" in texts
+        assert "offboard streaming stopped: left the offboard screen" in texts
         n = len(vehicle.of_type("SET_ATTITUDE_TARGET"))
         await asyncio.sleep(0.2)
         assert len(vehicle.of_type("SET_ATTITUDE_TARGET")) == n
@@ -227,6 +230,20 @@ async def test_link_lost_banner_appears_when_heartbeats_stop(live):
             pilot, lambda: "LINK LOST" in str(banner.render()) and banner.has_class("shown")
         )
         assert any("LINK LOST" in ln.text for ln in app.store.messages_after(0))
+
+
+@pytest.mark.asyncio
+async def test_offboard_stream_stops_and_says_so_when_the_link_drops(live):
+    app, vehicle = live
+    async with app.run_test(size=SIZE) as pilot:
+        assert await until(pilot, lambda: app.store.view(app.clock()).connected)
+        await pilot.press("5")
+        await pilot.press("space")
+        assert await until(pilot, lambda: app.client.offboard.running)
+        vehicle.heartbeats = False
+        texts = lambda: [ln.text for ln in app.store.messages_after(0)]  # noqa: E731
+        assert await until(pilot, lambda: any("stopped: link lost" in t for t in texts()))
+        assert not app.client.offboard.running
 
 
 @pytest.mark.asyncio
