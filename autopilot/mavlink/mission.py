@@ -45,8 +45,7 @@ FENCE = mavlink.MAV_MISSION_TYPE_FENCE
 RALLY = mavlink.MAV_MISSION_TYPE_RALLY
 ALL = mavlink.MAV_MISSION_TYPE_ALL
 
-_INT_FRAMES = {mi.FRAME_GLOBAL_INT, mi.FRAME_GLOBAL_RELATIVE_ALT_INT}
-#: MISSION_ITEM (float, degrees) frames map onto their _INT twins when stored.
+#: The float frames' _INT twins (a legacy MISSION_ITEM download names the float frame).
 _FLOAT_TO_INT_FRAME = {
     mi.FRAME_GLOBAL: mi.FRAME_GLOBAL_INT,
     mi.FRAME_GLOBAL_RELATIVE_ALT: mi.FRAME_GLOBAL_RELATIVE_ALT_INT,
@@ -216,7 +215,7 @@ class MissionProtocol:
                 item.z,
                 MISSION,
             )
-        frame = _INT_TO_FLOAT_FRAME.get(item.frame, item.frame)
+        frame = _INT_TO_FLOAT_FRAME.get(item.frame, item.frame)  # a float message: float frame
         return mavlink.MAVLink_mission_item_message(
             ts,
             tc,
@@ -241,20 +240,18 @@ class MissionProtocol:
         frame = int(msg.frame)
         if msg.get_type() == "MISSION_ITEM":
             # Legacy float form: degrees; NaN or out-of-range coordinates are refused here.
-            if frame in _FLOAT_TO_INT_FRAME:
+            if frame in mi.POSITION_FRAMES:
                 if not (math.isfinite(msg.x) and abs(msg.x) <= 90.0):
                     return mi.MISSION_INVALID_PARAM5_X
                 if not (math.isfinite(msg.y) and abs(msg.y) <= 180.0):
                     return mi.MISSION_INVALID_PARAM6_Y
                 x, y = round(msg.x * 1e7), round(msg.y * 1e7)
-                frame = _FLOAT_TO_INT_FRAME[frame]
             else:
                 x = y = 0
         else:
+            # MISSION_ITEM_INT carries degE7 whatever its frame says (GLOBAL or GLOBAL_INT);
+            # the frame is kept as sent, so a download gives back exactly what was uploaded.
             x, y = int(msg.x), int(msg.y)
-            if frame in _FLOAT_TO_INT_FRAME:
-                # MISSION_ITEM_INT in a float frame still carries degE7: store it as _INT.
-                frame = _FLOAT_TO_INT_FRAME[frame]
         return MissionItem(
             seq=int(msg.seq),
             frame=frame,

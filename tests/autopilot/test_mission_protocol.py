@@ -300,7 +300,7 @@ def test_legacy_mission_item_upload_with_nan_latitude_is_refused():
     )
     assert only(h.send(m), "MISSION_ACK").type == mi.MISSION_ACCEPTED
     assert h.store.items[0] == MissionItem(
-        0, mi.FRAME_GLOBAL_RELATIVE_ALT_INT, 16, 0, 1, 0.0, 0.0, 0.0, 0.0, 475000000, 85000000, 10.0
+        0, mi.FRAME_GLOBAL_RELATIVE_ALT, 16, 0, 1, 0.0, 0.0, 0.0, 0.0, 475000000, 85000000, 10.0
     )
 
 
