@@ -104,9 +104,12 @@ class VehicleNavigator:
 
     def setpoint(self, vehicle: Any) -> Setpoint:
         state = nav_state(vehicle)
-        if vehicle.manual is not None and self.nav.mode == NavMode.POSCTL:
+        if self.nav.mode == NavMode.POSCTL:
             m = vehicle.manual
-            self.nav.set_sticks(Sticks(m.pitch, m.roll, m.throttle, m.yaw))
+            fresh = m is not None and vehicle.time_s - m.time_s <= self.params["COM_MANCTL_LOSS"]
+            # Stale or no sticks: centred (hold position and altitude), as PX4 does.
+            sticks = Sticks(m.pitch, m.roll, m.throttle, m.yaw) if fresh else Sticks()
+            self.nav.set_sticks(sticks)
         target = self._target
         if target is None:
             # On the ground, waiting (for a takeoff, or the auto-disarm): motors at zero thrust.

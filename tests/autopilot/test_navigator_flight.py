@@ -158,3 +158,35 @@ def test_gcs_link_loss_switches_mode(action, mode):
     f.run(0.2)
     assert any(t.startswith("Failsafe: GCS link lost") for t in f.texts)
     assert f.vehicle.mode.name == mode and f.vehicle.failsafe == "gcs_link"
+
+
+def test_posctl_sticks_fly_heading_relative_and_centre_holds():
+    from autopilot.vehicle import ManualInput
+
+    f = Flight()
+    assert f.vehicle.set_mode(md.AUTO_LOITER).ok and f.vehicle.arm().ok
+    f.nav.takeoff(f.vehicle, 8.0)
+    assert f.run(20, until=lambda f: f.vehicle.mode.name == "AUTO.LOITER")
+    assert f.vehicle.set_mode(md.POSCTL).ok
+    yaw = f.sim.truth().euler_rad[2]
+
+    def sticks(pitch, roll=0.0, throttle=0.5):
+        f.vehicle.set_manual_input(ManualInput(roll, pitch, 0.0, throttle, f.t))
+
+    n0, e0 = f.sim.truth().position_ned_m[:2]
+    for _ in range(60):  # 3 s of half forward stick, refreshed like a 20 Hz joystick
+        sticks(0.5)
+        f.run(0.05)
+    n1, e1 = f.sim.truth().position_ned_m[:2]
+    moved = math.hypot(n1 - n0, e1 - e0)
+    assert moved > 3.0  # MPC_VEL_MANUAL 5 m/s at half stick: 2.5 m/s once up to speed
+    heading = math.atan2(e1 - e0, n1 - n0)
+    assert abs(math.remainder(heading - yaw, 2 * math.pi)) < math.radians(10)  # forward
+    for _ in range(100):  # centred sticks: brake and hold
+        sticks(0.0)
+        f.run(0.05)
+    p_a = f.sim.truth().position_ned_m
+    f.run(3.0)  # no input at all (stale after COM_MANCTL_LOSS): still holding
+    p_b = f.sim.truth().position_ned_m
+    assert math.hypot(p_b[0] - p_a[0], p_b[1] - p_a[1]) < 0.3
+    assert abs(p_b[2] - p_a[2]) < 0.2 and -p_b[2] > 7.0
