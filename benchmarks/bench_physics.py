@@ -6,7 +6,8 @@ Figures: single-vehicle physics steps/s (full BLDC model, 1 ms fast integrator a
 RK4 reference), batch vehicle-steps/s at several N, the cost of one Simulation.step(dt=0.01)
 call from Python (what the runtime pays 100 times per simulated second), truth()/sensors()
 cost, and the import + first-step time with a cold and a warm numba cache (subprocesses).
-The JIT is warmed before every timing. Run it on an otherwise idle core.
+The JIT is warmed before every timing. Each figure is the best of many short runs, the
+least disturbed by other processes on a shared machine.
 """
 
 from __future__ import annotations
@@ -126,23 +127,23 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats (about 10 s)")
     a = ap.parse_args()
-    rep = 3 if a.quick else 7
+    rep = 8 if a.quick else 30
     print(f"physics benchmark (one core; best of {rep})")
-    f = bench_kernel("realistic", "fast", 1e-3, 200_000, rep)
+    f = bench_kernel("realistic", "fast", 1e-3, 20_000, rep)
     print(
         f"  single vehicle, full BLDC model, fast 1 ms step : {f:12,.0f} steps/s"
         f"  ({f * 1e-3:,.0f}x real time)"
     )
-    f = bench_kernel("realistic", "rk4", 1e-4, 200_000, rep)
+    f = bench_kernel("realistic", "rk4", 1e-4, 20_000, rep)
     print(
         f"  single vehicle, RK4 reference 1e-4 s step       : {f:12,.0f} steps/s"
         f"  ({f * 1e-4:,.1f}x real time)"
     )
     for n in (10, 100, 1000, 10000):
-        steps = max(10, 200_000 // n)
+        steps = max(4, 20_000 // n)
         f = bench_batch(n, steps, rep)
         print(f"  batch N = {n:5d}, fast 1 ms step                : {f:12,.0f} vehicle-steps/s")
-    step_s, truth_s, sens_s = bench_step_call(2000, rep)
+    step_s, truth_s, sens_s = bench_step_call(500, rep)
     print(
         f"  Simulation.step(dt=0.01) from Python (10 substeps): {step_s * 1e6:8.1f} us/call"
         f"  ({step_s * 100 * 100:.2f} % of a core at 100 Hz)"

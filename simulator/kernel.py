@@ -235,7 +235,7 @@ def _sincos_near(a, a0, s0, c0):
     return s0 * cd + c0 * sd, c0 * cd - s0 * sd
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def rhs(x, u, p, vm, v_batt, i_fixed, fast, dx, a0=0.0, s0=0.0, c0=1.0):
     """Time derivative of the state x, into dx.
 
@@ -387,8 +387,7 @@ def rhs(x, u, p, vm, v_batt, i_fixed, fast, dx, a0=0.0, s0=0.0, c0=1.0):
 
 @njit(cache=True, error_model="numpy")
 def rhs_ref(x, u, p, vm, v_batt, i_fixed, dx, a0, s0, c0):
-    """rhs in reference mode (ESC and currents live), as an ordinary call: the reference
-    integrator is not the hot path, so it need not carry four inlined copies."""
+    """rhs in reference mode (ESC and currents live)."""
     rhs(x, u, p, vm, v_batt, i_fixed, False, dx, a0, s0, c0)
 
 
