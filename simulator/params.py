@@ -82,9 +82,15 @@ class SensorParams:
     accel_bias_m_s2: tuple[float, float, float] = _f("accel bias, body FRD [m/s^2]", kind="vec3")
     mag_noise_gauss: float = _f("magnetometer noise [gauss]", lo=0.0)
     mag_field_ned_gauss: tuple[float, float, float] = _f("Earth field, NED [gauss]", kind="vec3")
+    mag_bias_gauss: tuple[float, float, float] = _f(
+        "magnetometer hard-iron offset, body FRD [gauss]", kind="vec3"
+    )
     baro_noise_m: float = _f("barometer altitude noise [m]", lo=0.0)
     baro_bias_m: float = _f("barometer altitude bias [m]")
     gps_position_noise_m: float = _f("GPS position noise per axis [m]", lo=0.0)
+    gps_position_bias_m: tuple[float, float, float] = _f(
+        "GPS position offset, NED [m]", kind="vec3"
+    )
     gps_velocity_noise_m_s: float = _f("GPS velocity noise per axis [m/s]", lo=0.0)
     gps_satellites: int = _f("satellites reported [-]", kind="int", lo=0, hi=64)
 

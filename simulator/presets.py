@@ -87,9 +87,12 @@ def _sensors() -> dict[str, Any]:
         "accel_bias_m_s2": [0.02, -0.01, 0.03],
         "mag_noise_gauss": 0.003,
         "mag_field_ned_gauss": [0.21, 0.01, 0.43],
+        # constant offsets off by default (a calibrated craft); set them to study estimators
+        "mag_bias_gauss": [0.0, 0.0, 0.0],
         "baro_noise_m": 0.1,
         "baro_bias_m": 0.2,
         "gps_position_noise_m": 0.3,
+        "gps_position_bias_m": [0.0, 0.0, 0.0],
         "gps_velocity_noise_m_s": 0.05,
         "gps_satellites": 12,
     }

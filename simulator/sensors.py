@@ -57,7 +57,9 @@ class SensorModel:
         self._bias = np.zeros(16)
         self._bias[0:3] = sp.gyro_bias_rad_s
         self._bias[3:6] = sp.accel_bias_m_s2
+        self._bias[6:9] = sp.mag_bias_gauss
         self._bias[9] = sp.baro_bias_m
+        self._bias[10:13] = sp.gps_position_bias_m
         self._std = np.empty(16)
         self._std[0:3] = sp.gyro_noise_rad_s
         self._std[3:6] = sp.accel_noise_m_s2

@@ -90,6 +90,25 @@ def test_sensor_noise_and_bias_have_the_configured_statistics(realistic):
     assert sim.sensors().baro_alt_m == pytest.approx(20.0)
 
 
+def test_magnetometer_and_gps_offsets_are_configurable():
+    from simulator import load_params
+
+    p = load_params(
+        overrides={
+            "sensors.mag_bias_gauss": [0.05, 0.0, -0.02],
+            "sensors.gps_position_bias_m": [1.0, -2.0, 0.5],
+            "sensors.mag_noise_gauss": 0.0,
+            "sensors.gps_position_noise_m": 0.0,
+        }
+    )
+    sim = hovering(p, noise=True)
+    s = sim.sensors()
+    tr = sim.truth()
+    np.testing.assert_allclose(s.gps_position_ned_m - tr.position_ned_m, [1.0, -2.0, 0.5])
+    sim.set_noise(False)
+    np.testing.assert_allclose(s.mag_gauss - sim.sensors().mag_gauss, [0.05, 0.0, -0.02])
+
+
 def test_magnetometer_turns_with_yaw_and_barometer_follows_isa():
     from simulator import load_params
 
