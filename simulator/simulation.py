@@ -133,16 +133,20 @@ class Simulation:
 
     Args:
         params: the vehicle (load_params(...)).
-        seed: one integer seeds everything random (turbulence, sensor noise) through
-            numpy SeedSequence(seed).spawn(2).
+        seed: one integer (or a numpy SeedSequence, e.g. spawned from a run's master seed)
+            seeds everything random (turbulence, sensor noise) through .spawn(2).
         noise: sensors with noise and bias (True) or exact (False).
     """
 
-    def __init__(self, params: SimParams, seed: int = 0, noise: bool = True) -> None:
+    def __init__(
+        self, params: SimParams, seed: int | np.random.SeedSequence = 0, noise: bool = True
+    ) -> None:
         if not isinstance(params, SimParams):
             raise TypeError(f"params: expected SimParams, got {type(params).__name__}")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
+        if not isinstance(seed, np.random.SeedSequence) and (
+            isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
+        ):
+            raise ValueError(f"seed: expected a non-negative integer or SeedSequence, got {seed!r}")
         self.params = params
         self._p = pack(params)
         self._dt = params.physics_dt_s
@@ -176,7 +180,12 @@ class Simulation:
             on_ground,
             motors_at_hover,
         )
-        ss = np.random.SeedSequence(self._seed)
+        # the same children every reset: a SeedSequence's spawn() would advance it
+        ss = self._seed
+        if isinstance(ss, np.random.SeedSequence):
+            ss = np.random.SeedSequence(ss.entropy, spawn_key=ss.spawn_key)
+        else:
+            ss = np.random.SeedSequence(ss)
         turb_ss, sens_ss = ss.spawn(2)
         self._sensor_rng = np.random.default_rng(sens_ss)
         self._wind = Wind(np.random.default_rng(turb_ss), self.params.environment.turbulence_tau_s)

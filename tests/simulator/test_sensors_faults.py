@@ -41,6 +41,16 @@ def test_one_seed_reproduces_a_run_exactly_and_another_seed_differs(realistic):
     assert not np.array_equal(ra[-1].gyro_rad_s, rc[-1].gyro_rad_s)
 
 
+def test_a_spawned_seed_sequence_reproduces_too(realistic):
+    master = np.random.SeedSequence(99)
+    child = master.spawn(1)[0]
+    a = Simulation(realistic, seed=child)
+    b = Simulation(realistic, seed=np.random.SeedSequence(99).spawn(1)[0])
+    np.testing.assert_array_equal(a.sensors().gyro_rad_s, b.sensors().gyro_rad_s)
+    c = Simulation(realistic, seed=master.spawn(1)[0])
+    assert not np.array_equal(a.sensors().gyro_rad_s, c.sensors().gyro_rad_s)
+
+
 def test_reset_restarts_the_random_streams(realistic):
     sim = hovering(realistic, seed=5, noise=True)
     first = [sim.sensors().gyro_rad_s for _ in range(3)]
