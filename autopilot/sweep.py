@@ -1,0 +1,312 @@
+"""trirotor-sweep: Monte-Carlo robustness campaign, F-Hybrid vs adaptive RST.
+
+N vehicles are drawn around a preset (inertia, mass, rotor lag, initial attitude, a constant
+disturbance torque), all seeded from one integer, and flown with both controllers, designed
+on the *nominal* preset, on the batch simulator (simulator.batch.BatchSimulation: every
+vehicle runs the single-vehicle kernel). The report gives, per controller, how many vehicles
+stayed up and settled, and the spread of settling time, overshoot and steady-state error per
+attitude axis (metric definitions: autopilot.paper.signal_metrics).
+
+    trirotor-sweep --n 64 --preset paper --seed 1 --out sweep/
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from autopilot.control import ControlDesign, FlightControl, Geometry, Measurement, Setpoint
+from autopilot.paper import CONTROLLERS, LABELS, _Progress, signal_metrics
+
+AXES = ("phi", "theta", "psi")
+
+
+@dataclass(frozen=True)
+class Spread:
+    """Ranges of the random draws (uniform unless said otherwise)."""
+
+    inertia: tuple[float, float] = (0.7, 1.3)
+    """Factor on each principal inertia, drawn per axis."""
+    mass: tuple[float, float] = (0.8, 1.2)
+    rotor_lag: tuple[float, float] = (0.5, 2.0)
+    """Factor on the rotor inertia, which scales the rotor-speed lag about proportionally."""
+    euler0_deg: float = 5.0
+    """Initial roll, pitch, yaw uniform in +-this [deg]."""
+    torque_std_nm: float = 0.005
+    """Constant disturbance torque per axis, normal with this standard deviation [N m]."""
+
+
+def draw(preset: str, n: int, seed: int, spread: Spread):
+    """The n vehicles (SimParams), initial Euler angles (n, 3) [rad] and torques (n, 3)."""
+    from simulator import load_params
+
+    if n < 1:
+        raise ValueError(f"--n must be >= 1, got {n}")
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    base = load_params(preset)
+    ix, iy, iz = base.inertia_kg_m2
+    params = []
+    fi = rng.uniform(*spread.inertia, size=(n, 3))
+    for k in range(n):
+        # Only physical bodies: redraw until the principal inertias satisfy the triangle
+        # inequality (the paper's Table 5 sits close to its edge, Ix ~ Iy + Iz).
+        for _ in range(1000):
+            i3 = np.array([ix, iy, iz]) * fi[k]
+            if 2.0 * i3.max() <= i3.sum():
+                break
+            fi[k] = rng.uniform(*spread.inertia, size=3)
+        else:
+            raise ValueError("could not draw physical inertias; narrow Spread.inertia")
+    fm = rng.uniform(*spread.mass, size=n)
+    fl = rng.uniform(*spread.rotor_lag, size=n)
+    for k in range(n):
+        params.append(
+            load_params(
+                preset,
+                overrides={
+                    "inertia_kg_m2": [ix * fi[k, 0], iy * fi[k, 1], iz * fi[k, 2]],
+                    "mass_kg": base.mass_kg * fm[k],
+                    "motor.rotor_inertia_kg_m2": base.motor.rotor_inertia_kg_m2 * fl[k],
+                },
+            )
+        )
+    euler0 = np.radians(rng.uniform(-spread.euler0_deg, spread.euler0_deg, size=(n, 3)))
+    torque = rng.normal(0.0, spread.torque_std_nm, size=(n, 3))
+    draws = {"inertia_factor": fi, "mass_factor": fm, "rotor_lag_factor": fl}
+    return base, params, euler0, torque, draws
+
+
+def fly(
+    controller: str,
+    base,
+    params,
+    euler0,
+    torque,
+    ts_s: float,
+    duration_s: float,
+    record_dt_s: float,
+    progress=None,
+) -> dict[str, np.ndarray]:
+    """Fly every vehicle with ``controller``; dense Euler angles [deg] and ground contact."""
+    from simulator.batch import BatchSimulation
+
+    n = len(params)
+    design = ControlDesign.from_sim_params(base, ts_s=ts_s)
+    geo = Geometry.from_sim_params(base)
+    fcs = [FlightControl(design, geo, controller=controller) for _ in range(n)]
+    sim = BatchSimulation(params, n)
+    alt0 = 10.0
+    sim.reset(
+        position_ned_m=(0.0, 0.0, -alt0),
+        velocity_body_m_s=(1.0, 0.0, 0.0),
+        euler_rad=euler0,
+        on_ground=False,
+        motors_at_hover=True,
+    )
+    sim.set_disturbance_torque(torque)
+    sp = Setpoint((0.0, 0.0, 0.0), altitude_m=alt0)
+    rec = min(record_dt_s, ts_s)
+    n_sub = round(ts_s / rec)
+    n_ctrl = round(duration_s / ts_s)
+    w = np.zeros((n, 3))
+    alpha = np.zeros(n)
+    dead = np.zeros(n, dtype=bool)
+    ts_rec = [0.0]
+    eul = [np.degrees(sim.euler_rad)]
+    ground = [sim.on_ground.copy()]
+    for k in range(n_ctrl):
+        e = sim.euler_rad
+        om = sim.omega_body_rad_s
+        h = -sim.position_ned_m[:, 2]
+        climb = -sim.velocity_ned_m_s[:, 2]
+        for i, fc in enumerate(fcs):
+            if dead[i]:
+                continue
+            meas = Measurement(e[i], om[i], float(h[i]), float(climb[i]))
+            if k == 0:
+                fc.reset(meas, sp=sp)
+            try:
+                act = fc.step(meas, sp)
+            except ValueError:
+                dead[i] = True  # refused input: treated as a lost vehicle
+                w[i] = 0.0
+                continue
+            w[i] = act.w_ref_rad_s
+            alpha[i] = act.alpha_rad
+        w[dead] = 0.0
+        for _ in range(n_sub):
+            sim.step(w, alpha, rec)
+            ts_rec.append(sim.time_s)
+            eul.append(np.degrees(sim.euler_rad))
+            ground.append(sim.on_ground.copy())
+        if progress is not None:
+            progress((k + 1) / n_ctrl)
+    return {
+        "t": np.array(ts_rec),
+        "euler_deg": np.array(eul),
+        "ground": np.array(ground),
+        "refused": dead,
+    }
+
+
+def summarise(flight: dict[str, np.ndarray], claim_s: float = 1.5) -> tuple[dict, list[dict]]:
+    """Per-vehicle metrics and their summary for one controller."""
+    t = flight["t"]
+    e = flight["euler_deg"]
+    n = e.shape[1]
+    per = []
+    for i in range(n):
+        crashed = bool(flight["ground"][:, i].any() or flight["refused"][i])
+        rec = {"vehicle": i, "crashed": crashed}
+        for a, ax in enumerate(AXES):
+            m = signal_metrics(t, e[:, i, a], 0.0, 0.0)
+            rec[ax] = {k: m[k] for k in ("d0", "settling_s", "overshoot_pct", "e_ss", "peak_abs")}
+        per.append(rec)
+    ok = [r for r in per if not r["crashed"]]
+    summ: dict = {"n": n, "crashed": n - len(ok)}
+    settled_all = [r for r in ok if all(r[ax]["settling_s"] is not None for ax in AXES)]
+    summ["settled_all_axes"] = len(settled_all)
+    summ["within_claim_all_axes"] = sum(
+        all(r[ax]["settling_s"] is not None and r[ax]["settling_s"] <= claim_s for ax in AXES)
+        for r in ok
+    )
+    for ax in AXES:
+        st = np.array([r[ax]["settling_s"] for r in ok if r[ax]["settling_s"] is not None])
+        osv = np.array([r[ax]["overshoot_pct"] for r in ok if r[ax]["overshoot_pct"] is not None])
+        ess = np.array([r[ax]["e_ss"] for r in ok])
+        summ[ax] = {
+            "settled": len(st),
+            "settling_median_s": float(np.median(st)) if len(st) else None,
+            "settling_p90_s": float(np.percentile(st, 90)) if len(st) else None,
+            "overshoot_median_pct": float(np.median(osv)) if len(osv) else None,
+            "overshoot_p90_pct": float(np.percentile(osv, 90)) if len(osv) else None,
+            "e_ss_median_deg": float(np.median(ess)) if len(ess) else None,
+        }
+    return summ, per
+
+
+def _f(v, nd=2) -> str:
+    return "-" if v is None else f"{v:.{nd}f}"
+
+
+def report_markdown(preset: str, n: int, seed: int, ts_s: float, summaries: dict) -> str:
+    lines = [
+        f"# Monte-Carlo sweep: {n} vehicles around the {preset} preset, seed {seed}, Ts {ts_s} s",
+        "",
+        "Inertia x[0.7, 1.3] per axis, mass x[0.8, 1.2], rotor lag x[0.5, 2], initial "
+        "attitude +-5 deg, constant torque N(0, 0.005 N m) per axis. Settling to 2 % of "
+        "the initial angle.",
+        "",
+        "| controller | crashed | settled (all axes) | <= 1.5 s (all axes) | axis | "
+        "settling median / p90 [s] | overshoot median / p90 [%] | e_ss median [deg] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for c, s in summaries.items():
+        for j, ax in enumerate(AXES):
+            a = s[ax]
+            head = (
+                (
+                    f"| {LABELS[c]} | {s['crashed']}/{s['n']} | {s['settled_all_axes']} | "
+                    f"{s['within_claim_all_axes']} |"
+                )
+                if j == 0
+                else "| | | | |"
+            )
+            lines.append(
+                f"{head} {ax} | {_f(a['settling_median_s'])} / "
+                f"{_f(a['settling_p90_s'])} | {_f(a['overshoot_median_pct'], 1)} / "
+                f"{_f(a['overshoot_p90_pct'], 1)} | {_f(a['e_ss_median_deg'], 3)} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="trirotor-sweep", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--n", type=int, default=32, help="number of vehicles (default 32)")
+    ap.add_argument("--seed", type=int, default=0, help="one seed reproduces the campaign")
+    ap.add_argument("--preset", choices=("paper", "realistic"), default="paper")
+    ap.add_argument(
+        "--ts",
+        type=float,
+        default=None,
+        help="control period [s] (default 0.2 for paper, 0.01 for realistic)",
+    )
+    ap.add_argument("--duration", type=float, default=5.0, help="flight time [s]")
+    ap.add_argument(
+        "--controller",
+        action="append",
+        choices=CONTROLLERS,
+        default=None,
+        help="controller(s) to fly (repeatable; default both)",
+    )
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="directory for sweep.md and sweep.json (default: print only)",
+    )
+    args = ap.parse_args(argv)
+    if args.n < 1 or args.n > 10000:
+        ap.error("--n must be in 1..10000")
+    if not (args.duration > 0 and math.isfinite(args.duration)):
+        ap.error("--duration must be > 0")
+    ts = args.ts if args.ts is not None else (0.2 if args.preset == "paper" else 0.01)
+    if not (ts > 0 and math.isfinite(ts)):
+        ap.error("--ts must be > 0")
+    ctrls = args.controller or list(CONTROLLERS)
+    t0 = time.perf_counter()
+    base, params, euler0, torque, draws = draw(args.preset, args.n, args.seed, Spread())
+    prog = _Progress(len(ctrls), sys.stderr)
+    summaries, vehicles = {}, {}
+    for c in ctrls:
+        try:
+            flight = fly(
+                c,
+                base,
+                params,
+                euler0,
+                torque,
+                ts,
+                args.duration,
+                0.005,
+                progress=lambda f, lb=c: prog.update(f"{lb} x {args.n}", f),
+            )
+        except ValueError as exc:
+            print(f"trirotor-sweep: {exc}", file=sys.stderr)
+            return 2
+        prog.step_done()
+        summaries[c], vehicles[c] = summarise(flight)
+    prog.close(f"{args.n} vehicles x {len(ctrls)} controllers in {time.perf_counter() - t0:.1f} s")
+    md = report_markdown(args.preset, args.n, args.seed, ts, summaries)
+    print(md)
+    if args.out is not None:
+        try:
+            args.out.mkdir(parents=True, exist_ok=True)
+            (args.out / "sweep.md").write_text(md)
+            payload = {
+                "preset": args.preset,
+                "n": args.n,
+                "seed": args.seed,
+                "ts_s": ts,
+                "summary": summaries,
+                "vehicles": vehicles,
+                "draws": {k: v.tolist() for k, v in draws.items()},
+                "euler0_rad": euler0.tolist(),
+                "torque_nm": torque.tolist(),
+            }
+            (args.out / "sweep.json").write_text(json.dumps(payload, indent=1))
+        except OSError as exc:
+            print(f"trirotor-sweep: cannot write to {args.out}: {exc}", file=sys.stderr)
+            return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

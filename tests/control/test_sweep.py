@@ -1,0 +1,51 @@
+"""trirotor-sweep: a small campaign is reproducible from its seed and reports honestly."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from autopilot import sweep
+
+
+def test_same_seed_same_campaign(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert sweep.main(["--n", "4", "--seed", "3", "--duration", "2", "--out", str(a)]) == 0
+    assert sweep.main(["--n", "4", "--seed", "3", "--duration", "2", "--out", str(b)]) == 0
+    ja = json.loads((a / "sweep.json").read_text())
+    jb = json.loads((b / "sweep.json").read_text())
+    assert ja == jb
+    assert ja["summary"]["fhybrid"]["n"] == 4
+    assert "| F-Hybrid |" in (a / "sweep.md").read_text()
+
+
+def test_draws_are_physical_and_seeded():
+    _, params, e0, tq, draws = sweep.draw("paper", 40, 1, sweep.Spread())
+    for p in params:
+        i = np.array(p.inertia_kg_m2)
+        assert 2 * i.max() <= i.sum()
+    assert np.all(np.abs(np.degrees(e0)) <= 5.0)
+    _, _, e0b, tqb, _ = sweep.draw("paper", 40, 1, sweep.Spread())
+    assert np.array_equal(e0, e0b) and np.array_equal(tq, tqb)
+    _, _, e0c, _, _ = sweep.draw("paper", 40, 2, sweep.Spread())
+    assert not np.array_equal(e0, e0c)
+    assert draws["mass_factor"].min() >= 0.8 and draws["mass_factor"].max() <= 1.2
+
+
+def test_nominal_vehicle_settles():
+    base, params, _, _, _ = sweep.draw("paper", 1, 0, sweep.Spread())
+    flight = sweep.fly(
+        "fhybrid", base, [base], np.radians([[2.5, -2.0, 4.7]]), np.zeros((1, 3)), 0.2, 5.0, 0.005
+    )
+    summ, per = sweep.summarise(flight)
+    assert summ["crashed"] == 0 and summ["settled_all_axes"] == 1
+    assert per[0]["phi"]["settling_s"] == pytest.approx(0.965, abs=0.02)
+
+
+@pytest.mark.parametrize("argv", [["--n", "0"], ["--duration", "-1"], ["--ts", "nan"]])
+def test_bad_arguments_refused(argv):
+    with pytest.raises(SystemExit) as exc:
+        sweep.main(argv)
+    assert exc.value.code == 2
