@@ -87,3 +87,28 @@ def test_trim_refuses_a_servo_limit_below_the_trim_angle():
     p = load_params("paper", overrides={"servo_limit_rad": math.radians(5.0)})
     with pytest.raises(ValueError, match="servo limit"):
         hover_trim(p)
+
+
+@pytest.mark.parametrize("preset", ["paper", "realistic"])
+def test_closed_form_trim_matches_a_numerical_solve_of_the_full_model(preset):
+    # independent check: solve (w1, w2, w3, alpha, phi) so that the kernel's translational and
+    # angular accelerations vanish, starting from the naive guess (equal thrusts, level)
+    from scipy.optimize import fsolve
+
+    p = load_params(preset)
+    pk = pack(p)
+    w_naive = math.sqrt(p.mass_kg * p.gravity_m_s2 / (3 * p.kf))
+
+    def residual(z):
+        w, alpha, phi = z[:3], z[3], z[4]
+        x = steady_state(p, w, alpha, euler=(phi, 0.0, 0.0))
+        dx = np.empty(L.NX)
+        derivative(x, inputs(w, alpha), pk, dx)
+        return np.r_[dx[L.X_VE : L.X_VD + 1], dx[L.X_P : L.X_R + 1]]
+
+    z, _info, ok, msg = fsolve(residual, [w_naive] * 3 + [0.0, 0.0], full_output=True, xtol=1e-13)
+    assert ok == 1, msg
+    t = hover_trim(p)
+    np.testing.assert_allclose(z[:3], t.w_rad_s, rtol=1e-9)
+    assert z[3] == pytest.approx(t.alpha_rad, abs=1e-9)
+    assert z[4] == pytest.approx(t.roll_rad, abs=1e-9)
