@@ -75,6 +75,13 @@ def build_parser() -> argparse.ArgumentParser:
     a("--seed", type=int, metavar="N", help="random seed for noise and turbulence (default 0)")
     a("--sim-params", metavar="FILE.toml", help="simulator parameter file (see simulator docs)")
     a("--quiet", action="store_true", default=None, help="no console log")
+    a(
+        "--realtime",
+        action="store_true",
+        default=None,
+        help="ask for SCHED_FIFO priority (needs root or CAP_SYS_NICE) so other load on the "
+        "machine cannot delay control ticks; only when paced (not with --speedup max)",
+    )
     return ap
 
 

@@ -46,6 +46,7 @@ class Config:
     sim_params_path: Path | None = None
     initial_params: tuple[tuple[str, float], ...] = ()
     quiet: bool = False
+    realtime: bool = False  # ask the OS for real-time (SCHED_FIFO) priority when paced
 
     def links(self) -> list[LinkSpec]:
         """Every link with the ``--instance`` port offset (10 N) applied."""
@@ -108,6 +109,7 @@ _KEYS = {
     "seed",
     "sim_params",
     "quiet",
+    "realtime",
 }
 
 
@@ -170,6 +172,8 @@ def build_config(values: dict, base: Config | None = None) -> Config:
             raise ConfigError("seed must be >= 0")
     if values.get("quiet") is not None:
         kw["quiet"] = bool(values["quiet"])
+    if values.get("realtime") is not None:
+        kw["realtime"] = bool(values["realtime"])
     if values.get("_params"):
         items = []
         for k, v in values["_params"].items():

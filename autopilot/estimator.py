@@ -40,7 +40,8 @@ INIT = 11  # 1 once aligned
 GV = 12  # 12..14: previous GPS velocity (NED), for the kinematic acceleration
 AF = 15  # 15..17: low-passed NED acceleration from GPS velocity, m/s^2
 BG = 18  # 18..20: gyro bias estimate, rad/s (body)
-N_STATE = 21
+EU = 21  # 21..23: Euler ZYX of the quaternion (phi, theta, psi), rad (derived, for speed)
+N_STATE = 24
 
 KP_ACC = 0.15  # rad/s per unit vector error: tilt correction bandwidth
 KI_ACC = 0.02  # 1/s^2: gyro bias learning from the tilt/heading error
@@ -64,6 +65,15 @@ def _rot(q):
             [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
         ]
     )
+
+
+@njit(cache=True, fastmath=False)
+def _euler_into(s):
+    w, x, y, z = s[QW], s[QX], s[QY], s[QZ]
+    s[EU] = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    st = 2.0 * (w * y - z * x)
+    s[EU + 1] = math.asin(max(-1.0, min(1.0, st)))
+    s[EU + 2] = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 @njit(cache=True, fastmath=False)
@@ -117,6 +127,7 @@ def estimator_step(
         s[AF : AF + 3] = 0.0
         s[BG : BG + 3] = 0.0
         s[INIT] = 1.0
+        _euler_into(s)
         return s
     q = s[QW : QZ + 1].copy()
     R = _rot(q)
@@ -183,6 +194,7 @@ def estimator_step(
     if nw < 0:
         inv = -inv  # keep the scalar part non-negative (one sign for one attitude)
     s[QW], s[QX], s[QY], s[QZ] = nw * inv, nx * inv, ny * inv, nz * inv
+    _euler_into(s)
     # -- translation: predict with the accelerometer (attitude at the start of the step) ------
     an = R[0, 0] * accel[0] + R[0, 1] * accel[1] + R[0, 2] * accel[2]
     ae = R[1, 0] * accel[0] + R[1, 1] * accel[1] + R[1, 2] * accel[2]
@@ -254,16 +266,15 @@ class Estimator:
 
     def update(self, sensors, dt_s: float) -> Estimate:
         """Advance with one :class:`simulator.SensorSample` taken ``dt_s`` after the last."""
-        gps_ok = 1.0 if sensors.gps_fix >= 3 else 0.0
         st = estimator_step(
             self.state,
-            np.asarray(sensors.gyro_rad_s, dtype=np.float64),
-            np.asarray(sensors.accel_m_s2, dtype=np.float64),
-            np.asarray(sensors.mag_gauss, dtype=np.float64),
+            sensors.gyro_rad_s,
+            sensors.accel_m_s2,
+            sensors.mag_gauss,
             float(sensors.baro_alt_m),
-            np.asarray(sensors.gps_position_ned_m, dtype=np.float64),
-            np.asarray(sensors.gps_velocity_ned_m_s, dtype=np.float64),
-            gps_ok,
+            sensors.gps_position_ned_m,
+            sensors.gps_velocity_ned_m_s,
+            1.0 if sensors.gps_fix >= 3 else 0.0,
             dt_s,
             self.g,
             self.decl,
@@ -273,13 +284,12 @@ class Estimator:
         return self.estimate(sensors.gyro_rad_s)
 
     def estimate(self, gyro=(0.0, 0.0, 0.0)) -> Estimate:
-        st = self.state
-        q = (float(st[QW]), float(st[QX]), float(st[QY]), float(st[QZ]))
+        v = self.state.tolist()  # one conversion: plain floats are cheaper downstream
         return Estimate(
-            q,
-            quat_to_euler(*q),
-            (float(gyro[0] - st[BG]), float(gyro[1] - st[BG + 1]), float(gyro[2] - st[BG + 2])),
-            (float(st[PN]), float(st[PE]), float(st[PD])),
-            (float(st[VN]), float(st[VE]), float(st[VD])),
-            bool(st[T_GPS] < GPS_TIMEOUT_S),
+            (v[QW], v[QX], v[QY], v[QZ]),
+            (v[EU], v[EU + 1], v[EU + 2]),
+            (float(gyro[0]) - v[BG], float(gyro[1]) - v[BG + 1], float(gyro[2]) - v[BG + 2]),
+            (v[PN], v[PE], v[PD]),
+            (v[VN], v[VE], v[VD]),
+            v[T_GPS] < GPS_TIMEOUT_S,
         )

@@ -162,6 +162,16 @@ DEFAULT_DEFS: tuple[ParamDef, ...] = (
     _p("TEL_SERVO_HZ", 10, 0, 200, "Hz", "SERVO_OUTPUT_RAW (3 motors + tail servo)"),
     _p("TEL_CTL_HZ", 5, 0, 100, "Hz", "Controller internals (NAMED_VALUE_FLOAT, DEBUG_VECT)"),
     _p("TEL_HOME_HZ", 0.2, 0, 10, "Hz", "HOME_POSITION"),
+    _p(
+        "TEL_WALL_CAP",
+        1,
+        0,
+        1,
+        "",
+        "Faster than real time, cap each stream at its rate per wall second",
+        True,
+        _ONOFF,
+    ),
     # -- simulation: act on the running physics --------------------------------------------------
     _p("SIM_WIND_N", 0, -30, 30, "m/s", "Mean wind, north component (NED)"),
     _p("SIM_WIND_E", 0, -30, 30, "m/s", "Mean wind, east component (NED)"),

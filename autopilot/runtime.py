@@ -16,9 +16,12 @@ commands with ``self.commands.register(MAV_CMD_..., handler)`` and streams with
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from autopilot.config import Config
 from autopilot.mavlink.codec import M
@@ -31,6 +34,7 @@ from autopilot.parameters import ParamsError, ParamStore
 # are imported after the links are up and a MAV_STATE_BOOT heartbeat is out, so a ground
 # station sees the vehicle at once (start to first heartbeat, benchmarks/bench_sitl.py).
 
+REALTIME_PRIORITY = 20  # SCHED_FIFO, below the kernel's own threaded IRQs (50)
 SERVICES_PERIOD_S = 0.01
 SLOW_PERIOD_S = 0.05
 PREARM_PERIOD_S = 1.0
@@ -158,7 +162,12 @@ class Runtime:
         self.offboard = OffboardService(r, self.vehicle)
         self.housekeeping = HousekeepingService(r, lambda: int(self.vehicle.time_s * 1e9))
         self.telemetry = TelemetryService(
-            r, self.vehicle, self.store, self.commands, load=lambda: self.scheduler.load()
+            r,
+            self.vehicle,
+            self.store,
+            self.commands,
+            load=lambda: self.scheduler.load(),
+            wall=lambda: self.scheduler.wall(),
         )
         install_vehicle_commands(self.commands, self.vehicle)
         r.services.extend([self.housekeeping, self.commands, self.params, self.offboard])
@@ -220,8 +229,22 @@ class Runtime:
         return int((self._wall_epoch + time.perf_counter()) * 1e6)
 
     # -- run -----------------------------------------------------------------------------------
+    def _request_realtime(self) -> None:
+        """SCHED_FIFO for a paced loop: it sleeps most of each tick, so it cannot hog a core;
+        never for ``--speedup max``, which would."""
+        if self.cfg.speedup is None:
+            self.log("warning: --realtime ignored with --speedup max (it would starve the machine)")
+            return
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(REALTIME_PRIORITY))
+            self.log(f"real-time priority: SCHED_FIFO {REALTIME_PRIORITY}")
+        except (AttributeError, PermissionError, OSError) as exc:
+            self.log(f"warning: no real-time priority ({exc}); ticks may be late under load")
+
     def run(self) -> None:
         cfg = self.cfg
+        if cfg.realtime:
+            self._request_realtime()
         speed = "max" if cfg.speedup is None else f"{cfg.speedup:g}x"
         self.log(
             f"trirotor-sitl sysid {cfg.effective_sysid}, {self.vehicle.controller_name} at "
@@ -229,6 +252,28 @@ class Runtime:
             f"speed {speed}; links: " + ", ".join(lk.name for lk in self.links)
         )
         self.scheduler.run(until_s=cfg.duration_s)
+        self.log(self.summary())
+
+    def summary(self) -> str:
+        """One line of run statistics: simulated vs wall time, tick lateness, link counters."""
+        st = self.scheduler.stats
+        sim_s = self.scheduler.time_s
+        rtf = sim_s / st.wall_s if st.wall_s > 0 else 0.0
+        text = (
+            f"ran {sim_s:.2f} sim-s in {st.wall_s:.2f} wall-s (real-time factor {rtf:.1f}), "
+            f"{st.iterations} ticks, load {self.scheduler.load():.2f}"
+        )
+        late = st.lateness()
+        if len(late):
+            p50, p99 = np.percentile(late, [50, 99]) * 1e3
+            text += (
+                f"; control tick lateness ms p50 {p50:.3f} p99 {p99:.3f} "
+                f"max {late.max() * 1e3:.3f} over {len(late)} ticks, "
+                f"{st.overruns} re-anchors"
+            )
+        rx = self.router.rx_counters()
+        text += f"; frames in {rx.frames}, dropped {rx.dropped}, out {self.router.stats.tx_frames}"
+        return text
 
     def stop(self) -> None:
         if hasattr(self, "scheduler"):

@@ -53,6 +53,7 @@ STREAMS: tuple[tuple[int, str], ...] = (
     (M.MAVLINK_MSG_ID_DEBUG_VECT, "TEL_CTL_HZ"),
 )
 MAX_RATE_HZ = 1000.0
+RECHECK_S = 0.01  # wall-capped streams are looked at again after this much simulated time
 
 # MAV_SYS_STATUS_SENSOR bits we report
 S_GYRO = M.MAV_SYS_STATUS_SENSOR_3D_GYRO
@@ -85,6 +86,7 @@ class _Stream:
     param: str
     override_us: int | None = None  # set by SET_MESSAGE_INTERVAL; -1 = disabled
     next_due_s: float = 0.0
+    next_wall_s: float = -math.inf
 
 
 class TelemetryService:
@@ -98,14 +100,18 @@ class TelemetryService:
         commands: CommandService,
         prearm: Callable[[], list[str]] | None = None,
         load: Callable[[], float] | None = None,
+        wall: Callable[[], float] | None = None,
     ) -> None:
         """``vehicle`` is an :class:`autopilot.vehicle.Vehicle`; ``load()`` the loop's CPU
-        load (0..1) for SYS_STATUS."""
+        load (0..1) for SYS_STATUS; ``wall()`` the scheduler's wall clock (s), used to cap
+        stream rates per wall second when running faster than real time (TEL_WALL_CAP)."""
         self.router = router
         self.v = vehicle
         self.store = store
         self.prearm = prearm or vehicle.prearm_failures
         self.load = load or (lambda: 0.0)
+        self.wall = wall
+        self._next_wall_any = -math.inf
         self.streams = {mid: _Stream(mid, p) for mid, p in STREAMS}
         self._next_any = 0.0
         self._extra_defaults: dict[int, float] = {}
@@ -180,25 +186,44 @@ class TelemetryService:
         self._next_any = 0.0
 
     def tick(self, now_s: float) -> None:
-        """Send every stream that is due at simulated time ``now_s``."""
-        if now_s < self._next_any:
+        """Send every stream that is due at simulated time ``now_s``.
+
+        With TEL_WALL_CAP a stream also waits until 0.9 of its period has passed on the wall
+        clock since it last went out: at ``--speedup max`` clients get the nominal rates per
+        wall second instead of hundreds of times more (the trajectory is unaffected, telemetry
+        is output only). In real time the cap never binds.
+        """
+        if now_s + 1e-9 < self._next_any:  # same tolerance as the scheduler's due check
+            return
+        cap = self.wall is not None and self.store.values["TEL_WALL_CAP"] > 0.5
+        w = self.wall() if cap else 0.0
+        if cap and w < self._next_wall_any:
+            self._next_any = now_s + RECHECK_S
             return
         next_any = math.inf
+        next_wall = math.inf
         send = self.router.send
         for s in self.streams.values():
             hz = self.rate_hz(s.msg_id)
             if hz <= 0.0:
                 continue
             period = 1.0 / hz
-            if now_s + 1e-9 >= s.next_due_s:
+            if now_s + 1e-9 >= s.next_due_s and (not cap or w >= s.next_wall_s):
                 for msg in self.builders[s.msg_id]():
                     send(msg)
                 # keep the phase (no drift); skip missed slots instead of bursting
                 s.next_due_s += period
                 if s.next_due_s <= now_s:
                     s.next_due_s = now_s + period
-            next_any = min(next_any, s.next_due_s)
+                if cap:
+                    s.next_wall_s = w + 0.9 * period
+            due = s.next_due_s
+            if cap and s.next_wall_s > w:
+                due = max(due, now_s + RECHECK_S)
+            next_any = min(next_any, due)
+            next_wall = min(next_wall, s.next_wall_s)
         self._next_any = next_any
+        self._next_wall_any = next_wall if cap else -math.inf
 
     # -- commands ------------------------------------------------------------------------------
     def _cmd_set_interval(self, cmd: Command, peer: Peer) -> Result:
