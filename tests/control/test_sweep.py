@@ -35,7 +35,7 @@ def test_draws_are_physical_and_seeded():
 
 
 def test_nominal_vehicle_settles():
-    base, params, _, _, _ = sweep.draw("paper", 1, 0, sweep.Spread())
+    base, _, _, _, _ = sweep.draw("paper", 1, 0, sweep.Spread())
     flight = sweep.fly(
         "fhybrid", base, [base], np.radians([[2.5, -2.0, 4.7]]), np.zeros((1, 3)), 0.2, 5.0, 0.005
     )
