@@ -373,6 +373,8 @@ def load_params(
             raise ParamsError(f"{pth}: parameter file not found") from e
         except OSError as e:
             raise ParamsError(f"{pth}: cannot read ({e.strerror})") from e
+        except UnicodeDecodeError as e:
+            raise ParamsError(f"{pth}: not UTF-8 text, so not a TOML file") from e
         try:
             file_data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as e:

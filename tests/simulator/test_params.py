@@ -75,6 +75,15 @@ def test_bad_files_are_refused_with_the_key_named(tmp_path, text, match):
         load_params("paper", path=f)
 
 
+def test_unreadable_files_are_refused(tmp_path):
+    binary = tmp_path / "params.toml"
+    binary.write_bytes(b"\xff\xfe\x00mass")
+    with pytest.raises(ParamsError, match="not UTF-8"):
+        load_params(path=binary)
+    with pytest.raises(ParamsError, match="cannot read"):
+        load_params(path=tmp_path)
+
+
 def test_missing_file_unknown_preset_and_bad_overrides():
     with pytest.raises(ParamsError, match="not found"):
         load_params("paper", path="/nonexistent/params.toml")
