@@ -69,7 +69,7 @@ class GcsApp(App):
         Binding("r", "rtl", "RTL"),
         Binding("h", "hold", "hold"),
         Binding("question_mark", "help", "help"),
-        Binding("q", "quit", "quit"),
+        Binding("q", "request_quit", "quit"),
         Binding("ctrl+c", "quit", "quit", show=False, priority=True),
     ]
 
@@ -255,6 +255,17 @@ class GcsApp(App):
     def action_hold(self) -> None:
         if (c := self._need_client()) is not None:
             self.run_txn("hold", c.hold)
+
+    def action_request_quit(self) -> None:
+        """Quit; while the vehicle is armed, ask first (Ctrl-C always quits at once)."""
+        v = self.store.view(self.clock())
+        if v.connected and v.armed:
+            self.push_screen(
+                ConfirmScreen("The vehicle is ARMED. Quit the ground station anyway?", "Quit"),
+                lambda yes: yes and self.exit(),
+            )
+            return
+        self.exit()
 
     def action_help(self) -> None:
         self.push_screen(HelpScreen())

@@ -116,9 +116,8 @@ class ModeScreen(ModalScreen[str | None]):
 HELP = """\
 # trirotor-gcs keys
 
-| screen | key |   | key |   |
-|---|---|---|---|---|
-| **1** dashboard | **2** F-Hybrid internals | **3** parameters | **4** mission | **5** offboard |
+Screens: `1` dashboard · `2` F-Hybrid internals · `3` parameters · `4` mission ·
+`5` offboard. `Esc` closes a dialog; the mouse works too.
 
 ## Flight actions (any screen)
 | key | action | key | action |
@@ -127,7 +126,7 @@ HELP = """\
 | `m` | flight mode menu | `t` | take off to an altitude |
 | `l` | land | `r` | return to launch |
 | `h` | hold (loiter) | `?` | this help |
-| `q` | quit | `Esc` | close a dialog |
+| `q` | quit (asks when armed) | `Ctrl-C` | quit at once |
 
 ## Parameters (3)
 `/` filter, `Enter` edit the selected parameter (checked before sending; the vehicle's

@@ -87,7 +87,7 @@ class OffboardScreen(GcsScreen):
         super().__init__()
         self._target_set = False
         self._was_streaming = False
-        self._message = "Space streams the setpoint below; o also switches to OFFBOARD."
+        self._message = "Space streams this target; o streams it and switches to OFFBOARD."
 
     def on_mount(self) -> None:
         self.query_one("#ostate").border_title = "Offboard attitude setpoint"

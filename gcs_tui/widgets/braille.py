@@ -138,6 +138,6 @@ def _fmt(v: float, span: float) -> str:
         return f"{v:.0f}"
     if a >= 10:
         return f"{v:.1f}"
-    if a >= 0.1 or a == 0:
+    if a >= 0.01 or a == 0:
         return f"{v:.2f}"
     return f"{v:.0e}"  # at most 6 characters: the gutter is 7

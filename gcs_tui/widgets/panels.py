@@ -263,7 +263,7 @@ def _legend_value(v: float) -> str:
         return f"{v:+.0f}"
     if a >= 10:
         return f"{v:+.1f}"
-    if a >= 0.01:
+    if a >= 0.001:
         return f"{v:+.3f}"
     return f"{v:+.1e}" if a >= 1e-6 else "+0"
 

@@ -64,6 +64,23 @@ async def test_arm_then_disarm_in_flight_asks_and_forces(live):
 
 
 @pytest.mark.asyncio
+async def test_quitting_while_armed_asks_first(live):
+    app, vehicle = live
+    vehicle.armed = True
+    async with app.run_test(size=SIZE) as pilot:
+        assert await until(pilot, lambda: app.store.view(app.clock()).armed)
+        await pilot.press("q")
+        await pilot.pause(0.1)
+        assert isinstance(app.screen, ConfirmScreen) and app.is_running
+        await pilot.press("n")
+        await pilot.pause(0.1)
+        assert app.is_running and not isinstance(app.screen, ConfirmScreen)
+        await pilot.press("q", "y")
+        await pilot.pause(0.2)
+    assert app.return_code == 0
+
+
+@pytest.mark.asyncio
 async def test_disarm_on_the_ground_needs_no_confirmation(live):
     app, vehicle = live
     vehicle.armed = True
