@@ -179,3 +179,42 @@ def test_flightcontrol_refuses_bad_input():
         fc.step(good, Setpoint((0, 0)))
     # still works afterwards
     assert np.all(np.isfinite(fc.step(good, Setpoint((0, 0, 0))).w_ref_rad_s))
+
+
+def test_decoupling_feedforward_cancels_the_cross_terms():
+    """On target with body rates, the torque asked is w x (I w) + w x h_rotors, the terms the
+    rigid body (simulator/kernel.py) adds, written here again."""
+    inertia = (0.0115, 0.0115, 0.0215)
+    jr = 7.5e-5
+    geo = Geometry(0.305, 1.1e-5, 1.8e-7, 850.0, math.radians(60.0), jr, 0.05)
+    d = ControlDesign.from_vehicle(MASS, inertia, 0.03, ts_s=0.01)
+    fc = FlightControl(d, geo)
+    om = np.array([0.3, -0.2, 0.5])
+    m = Measurement((0.0, 0.0, 0.0), tuple(om), 2.0, 0.0)
+    fc.reset(m)
+    hover = allocate(MASS * G, 0, 0, 0, geo)
+    act = fc.step(m, Setpoint((0.0, 0.0, 0.0), altitude_m=2.0))
+    w, a = hover.w_ref_rad_s, hover.alpha_rad
+    h = jr * np.array([0.0, w[2] * math.sin(a), -(-w[0] + w[1] + w[2] * math.cos(a))])
+    want = np.cross(om, np.array(inertia) * om) + np.cross(om, h)
+    # plus the pitch part of the tail-tilt gyroscopic torque: the tail moves from the hover
+    # angle towards the new command with the servo lag, turning rotor 3's momentum
+    first = allocate(MASS * G, *want, geo)
+    a_end = first.alpha_rad + (a - first.alpha_rad) * math.exp(-0.01 / 0.05)
+    kick = jr * first.w_ref_rad_s[2] * (a_end - a) / 0.01
+    want[1] += kick * math.cos(0.5 * (a_end + a))
+    assert abs(kick) > 1e-5  # the case does exercise it
+    np.testing.assert_allclose(act.torque_nm, want, rtol=1e-6, atol=1e-9)
+    off = FlightControl(d, geo, decouple=False)
+    off.reset(m)
+    np.testing.assert_allclose(
+        off.step(m, Setpoint((0.0, 0.0, 0.0), altitude_m=2.0)).torque_nm, 0.0, atol=1e-12
+    )
+
+
+def test_freeze_adaptation_through_flightcontrol():
+    fc = make_fc()
+    fc.freeze_adaptation(True)
+    assert fc.internals()["adaptation_frozen"] == 1.0
+    fc.freeze_adaptation(False)
+    assert fc.internals()["adaptation_frozen"] == 0.0
