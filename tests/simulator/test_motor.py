@@ -93,20 +93,23 @@ def _angle_between(qa: np.ndarray, qb: np.ndarray) -> float:
     return 2.0 * math.acos(min(1.0, abs(float(qa @ qb))))
 
 
-def test_fast_1ms_step_error_against_the_rk4_reference_is_small():
-    fast = _scenario(load_params("realistic"))
-    ref = _scenario(load_params("realistic", overrides={"integrator": "rk4", "physics_dt_s": 1e-4}))
+@pytest.mark.parametrize(
+    ("preset", "dt"), [("realistic", 1e-3), ("paper", 1e-3), ("realistic", 5e-4)]
+)
+def test_fast_1ms_step_error_against_the_rk4_reference_is_small(preset, dt):
+    fast = _scenario(load_params(preset, overrides={"physics_dt_s": dt}))
+    ref = _scenario(load_params(preset, overrides={"integrator": "rk4", "physics_dt_s": 1e-4}))
     pairs = list(zip(fast, ref, strict=True))
     dw = max(np.max(np.abs(a.rotor_speed_rad_s - b.rotor_speed_rad_s)) for a, b in pairs)
     di = max(np.max(np.abs(a.motor_current_a - b.motor_current_a)) for a, b in pairs)
     datt = max(_angle_between(a.quaternion_wxyz, b.quaternion_wxyz) for a, b in pairs)
     dp = max(np.max(np.abs(a.position_ned_m - b.position_ned_m)) for a, b in pairs)
     swing = max(_angle_between(a.quaternion_wxyz, fast[0].quaternion_wxyz) for a in fast)
-    # the run really moves: the craft swings by tens of degrees
-    assert swing > math.radians(10.0)
+    # the run really moves: the craft swings by degrees (paper inertia) to tens of degrees
+    assert swing > math.radians(2.0)
     # 1 ms fast step vs 1e-4 s RK4 (figures in the report): rotor speed within 0.01 % of
     # hover, currents within 10 mA, attitude within 0.5 % of the swing, position within 1 mm
-    hover_w = hover_trim(load_params("realistic")).w_rad_s[0]
+    hover_w = hover_trim(load_params(preset)).w_rad_s[0]
     assert dw < 1e-4 * hover_w
     assert di < 0.01
     assert datt < 5e-3 * swing
