@@ -37,8 +37,9 @@ class Spread:
     mass: tuple[float, float] = (0.8, 1.2)
     rotor_lag: tuple[float, float] = (0.5, 2.0)
     """Factor on the rotor inertia, which scales the rotor-speed lag about proportionally."""
-    euler0_deg: float = 5.0
-    """Initial roll, pitch, yaw uniform in +-this [deg]."""
+    euler0_deg: tuple[float, float] = (2.0, 5.0)
+    """Initial roll, pitch, yaw: magnitude uniform in this range [deg], random sign (a
+    near-zero start would make the relative metrics meaningless)."""
     torque_std_nm: float = 0.005
     """Constant disturbance torque per axis, normal with this standard deviation [N m]."""
 
@@ -77,7 +78,9 @@ def draw(preset: str, n: int, seed: int, spread: Spread):
                 },
             )
         )
-    euler0 = np.radians(rng.uniform(-spread.euler0_deg, spread.euler0_deg, size=(n, 3)))
+    mag = rng.uniform(*spread.euler0_deg, size=(n, 3))
+    sign = np.where(rng.random((n, 3)) < 0.5, -1.0, 1.0)
+    euler0 = np.radians(mag * sign)
     torque = rng.normal(0.0, spread.torque_std_nm, size=(n, 3))
     draws = {"inertia_factor": fi, "mass_factor": fm, "rotor_lag_factor": fl}
     return base, params, euler0, torque, draws
@@ -196,13 +199,17 @@ def _f(v, nd=2) -> str:
     return "-" if v is None else f"{v:.{nd}f}"
 
 
-def report_markdown(preset: str, n: int, seed: int, ts_s: float, summaries: dict) -> str:
+def report_markdown(
+    preset: str, n: int, seed: int, ts_s: float, summaries: dict, spread: Spread
+) -> str:
     lines = [
         f"# Monte-Carlo sweep: {n} vehicles around the {preset} preset, seed {seed}, Ts {ts_s} s",
         "",
-        "Inertia x[0.7, 1.3] per axis, mass x[0.8, 1.2], rotor lag x[0.5, 2], initial "
-        "attitude +-5 deg, constant torque N(0, 0.005 N m) per axis. Settling to 2 % of "
-        "the initial angle.",
+        f"Inertia x{list(spread.inertia)} per axis, mass x{list(spread.mass)}, rotor lag "
+        f"x{list(spread.rotor_lag)}, initial |attitude| in {list(spread.euler0_deg)} deg "
+        f"(random sign), constant torque N(0, {spread.torque_std_nm} N m) per axis (the RST "
+        "has no integral action: a torque leaves an offset). Settling to 2 % of the initial "
+        "angle; controllers designed on the nominal preset.",
         "",
         "| controller | crashed | settled (all axes) | <= 1.5 s (all axes) | axis | "
         "settling median / p90 [s] | overshoot median / p90 [%] | e_ss median [deg] |",
@@ -247,6 +254,13 @@ def main(argv: list[str] | None = None) -> int:
         help="controller(s) to fly (repeatable; default both)",
     )
     ap.add_argument(
+        "--torque-std",
+        type=float,
+        default=Spread.torque_std_nm,
+        help="std of the constant disturbance torque per axis [N m] "
+        f"(default {Spread.torque_std_nm}; 0 = none)",
+    )
+    ap.add_argument(
         "--out",
         type=Path,
         default=None,
@@ -260,9 +274,12 @@ def main(argv: list[str] | None = None) -> int:
     ts = args.ts if args.ts is not None else (0.2 if args.preset == "paper" else 0.01)
     if not (ts > 0 and math.isfinite(ts)):
         ap.error("--ts must be > 0")
+    if not (args.torque_std >= 0 and math.isfinite(args.torque_std)):
+        ap.error("--torque-std must be >= 0")
     ctrls = args.controller or list(CONTROLLERS)
     t0 = time.perf_counter()
-    base, params, euler0, torque, draws = draw(args.preset, args.n, args.seed, Spread())
+    spread = Spread(torque_std_nm=args.torque_std)
+    base, params, euler0, torque, draws = draw(args.preset, args.n, args.seed, spread)
     prog = _Progress(len(ctrls), sys.stderr)
     summaries, vehicles = {}, {}
     for c in ctrls:
@@ -284,7 +301,7 @@ def main(argv: list[str] | None = None) -> int:
         prog.step_done()
         summaries[c], vehicles[c] = summarise(flight)
     prog.close(f"{args.n} vehicles x {len(ctrls)} controllers in {time.perf_counter() - t0:.1f} s")
-    md = report_markdown(args.preset, args.n, args.seed, ts, summaries)
+    md = report_markdown(args.preset, args.n, args.seed, ts, summaries, spread)
     print(md)
     if args.out is not None:
         try:

@@ -26,7 +26,7 @@ def test_draws_are_physical_and_seeded():
     for p in params:
         i = np.array(p.inertia_kg_m2)
         assert 2 * i.max() <= i.sum()
-    assert np.all(np.abs(np.degrees(e0)) <= 5.0)
+    assert np.all(np.abs(np.degrees(e0)) <= 5.0) and np.all(np.abs(np.degrees(e0)) >= 2.0)
     _, _, e0b, tqb, _ = sweep.draw("paper", 40, 1, sweep.Spread())
     assert np.array_equal(e0, e0b) and np.array_equal(tq, tqb)
     _, _, e0c, _, _ = sweep.draw("paper", 40, 2, sweep.Spread())
