@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from rich.text import Text
+from textual import events
 from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Footer, RichLog, Static
@@ -69,7 +70,17 @@ class DashboardScreen(GcsScreen):
     DEFAULT_CSS = """
     DashboardScreen #top { height: 10; }
     DashboardScreen #top > * { height: 100%; }
-    DashboardScreen LinkPanel { width: 38; }
+    DashboardScreen #linkpanel { width: 38; }
+    DashboardScreen #linkbar { display: none; height: 1; border: none; padding: 0 1;
+                               background: $boost; }
+    DashboardScreen.narrow #linkbar { display: block; }
+    DashboardScreen.narrow #linkpanel { display: none; }
+    DashboardScreen.narrow #left { display: none; }
+    DashboardScreen.narrow VehiclePanel { width: 1fr; }
+    DashboardScreen.narrow AttitudePanel { width: 46; }
+    DashboardScreen.short #top { height: 9; }
+    DashboardScreen.short #row2 { display: none; }
+    DashboardScreen.short #log { height: 6; }
     DashboardScreen VehiclePanel { width: 36; }
     DashboardScreen AttitudePanel { width: 1fr; }
     DashboardScreen #left { width: 38; }
@@ -81,8 +92,9 @@ class DashboardScreen(GcsScreen):
 
     def compose(self) -> ComposeResult:
         yield LinkBanner()
+        yield LinkPanel(self.gcs.connection_label, compact=True, id="linkbar")
         with Horizontal(id="top"):
-            yield LinkPanel(self.gcs.connection_label)
+            yield LinkPanel(self.gcs.connection_label, id="linkpanel")
             yield VehiclePanel()
             yield AttitudePanel()
         with Horizontal(id="middle"):
@@ -97,7 +109,7 @@ class DashboardScreen(GcsScreen):
                     yield PlotView(
                         "pitch", [("pitch", "pitch"), ("pitch_sp", "sp")], "deg", 2.0, id="p-pitch"
                     )
-                with Horizontal(classes="plotrow"):
+                with Horizontal(classes="plotrow", id="row2"):
                     yield PlotView(
                         "yaw", [("yaw", "yaw"), ("yaw_sp", "sp")], "deg", 2.0, id="p-yaw"
                     )
@@ -111,8 +123,16 @@ class DashboardScreen(GcsScreen):
         super().__init__()
         self._log_seq = 0
 
+    NARROW_COLS = 118  # below this the horizon column goes and the link panel becomes a line
+    SHORT_ROWS = 34  # below this the yaw/altitude plots go
+
+    def on_resize(self, event: events.Resize) -> None:
+        self.set_class(event.size.width < self.NARROW_COLS, "narrow")
+        self.set_class(event.size.height < self.SHORT_ROWS, "short")
+
     def redraw(self, v: VehicleView, now_s: float) -> None:
-        self.query_one(LinkPanel).show(v, self.gcs.link_error)
+        for panel in self.query(LinkPanel):
+            panel.show(v, self.gcs.link_error)
         self.query_one(VehiclePanel).show(v)
         self.query_one(AttitudePanel).show(v)
         self.query_one(HorizonView).show(v)

@@ -45,12 +45,16 @@ class LinkPanel(Static):
 
     DEFAULT_CSS = "LinkPanel { border: round $primary; border-title-color: $text; padding: 0 1; }"
 
-    def __init__(self, connection: str, **kw) -> None:
+    def __init__(self, connection: str, compact: bool = False, **kw) -> None:
         super().__init__(**kw)
         self.connection = connection
+        self.compact = compact
         self.border_title = "Link"
 
     def show(self, v: VehicleView, error: str = "") -> None:
+        if self.compact:
+            self._show_line(v, error)
+            return
         t = Text()
         t.append(self.connection + "\n", style="bold")
         if error:
@@ -75,6 +79,21 @@ class LinkPanel(Static):
         t.append(f"lost {v.lost}", style="yellow" if v.lost else "default")
         t.append("  ")
         t.append(f"bad {v.bad_data}", style="red" if v.bad_data else "default")
+        self.update(t, layout=False)
+
+    def _show_line(self, v: VehicleView, error: str) -> None:
+        """The same facts on one line, for narrow terminals."""
+        t = Text(self.connection, style="bold")
+        if error:
+            t.append(f"  {error}", style="bold red")
+        elif v.system_id is None:
+            t.append("  waiting for a vehicle heartbeat…", style="yellow")
+        else:
+            ap = AUTOPILOTS.get(v.autopilot or 0, f"autopilot {v.autopilot}")
+            t.append(f"  vehicle {v.system_id} {ap}  ")
+            age = v.heartbeat_age_s or 0.0
+            t.append(f"hb {age:.1f} s", style="green" if v.connected else "bold red")
+            t.append(f"  {v.packet_rate_hz:.0f} msg/s  lost {v.lost}  bad {v.bad_data}")
         self.update(t, layout=False)
 
 
@@ -120,8 +139,6 @@ class VehiclePanel(Static):
             t.append("ready to arm ✓", style="green")
         elif v.prearm_ok is False:
             t.append("NOT READY", style="bold red")
-        elif v.armed:
-            t.append("flying" if v.landed_state == 2 else "armed", style="default")
         for reason in v.prearm_reasons[-2:]:
             t.append(f"\n{reason}", style="yellow")
         self.update(t, layout=False)

@@ -105,3 +105,8 @@ def test_offboard_with_nudged_target(snap_compare, idle_client):
         await pilot.pause(0.3)
 
     assert snap_compare(app, terminal_size=SIZE, run_before=nudge)
+
+
+def test_dashboard_in_an_80x24_terminal(snap_compare):
+    """Narrow and short: one-line link bar, no horizon column, roll and pitch plots only."""
+    assert snap_compare(recorded_app(), terminal_size=(80, 24), run_before=settle)
