@@ -858,6 +858,12 @@ ABLATIONS: tuple[tuple[str, str, str, dict], ...] = (
     ("RST alone (no adaptation)", "fhybrid", "", {"design_overrides": {"adapt_gain": 1e-9}}),
     ("RST + MIT, no fuzzy layer", "fhybrid", "", {"design_overrides": {"fuzzy": "off"}}),
     ("F-Hybrid, MIT gain g0 = 5", "fhybrid", "", {"design_overrides": {"adapt_gain": 5.0}}),
+    (
+        "F-Hybrid, MIT step in relative coordinates",
+        "fhybrid",
+        "",
+        {"design_overrides": {"adapt_metric": "relative"}},
+    ),
     ("F-Hybrid, no decoupling feedforward", "fhybrid", "", {"flight_options": {"decouple": False}}),
     ("F-Hybrid, lag-aware thrust split", "fhybrid", "", {"flight_options": {"servo_split": True}}),
     (

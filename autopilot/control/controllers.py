@@ -78,6 +78,14 @@ class FHybridController:
             cp[c, K.FH_WRAP] = 1.0 if ch.name == "psi" else 0.0
             cp[c, K.FH_FSC] = 1.0 if ch.name == "h" else DEG
             cp[c, K.FH_RECENTRE] = RECENTRE[ch.name]
+            if design.adapt_metric == "relative":
+                # gradient in relative (log) coordinates: every coefficient moves by a similar
+                # fraction of itself; t1 (nominally 0) is measured against t0
+                scale = np.abs(th)
+                scale[6] = abs(th[5])
+                cp[c, K.FH_W : K.FH_W + 7] = scale**2
+            else:
+                cp[c, K.FH_W : K.FH_W + 7] = 1.0
         self._cp = cp
         self._x = np.zeros((n, K.FX_NX))
         self._u = np.zeros(n)

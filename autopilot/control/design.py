@@ -113,6 +113,9 @@ class ControlDesign:
     """g0: base MIT adaptation gain; the fuzzy supervisor scales it by G/G_nominal."""
     adapt_norm: float = 1e-4
     """alpha_n of the normalised update ``phi / (alpha_n + phi' phi)``."""
+    adapt_metric: Literal["plain", "relative"] = "plain"
+    """MIT step metric: "plain" = CONTROL_SPEC's coefficient-wise normalised gradient;
+    "relative" = the gradient in relative coordinates (Gamma_i scaled by theta_nom_i^2)."""
     adapt_band: float = 0.5
     """Projection: each coefficient stays within +-adapt_band * |nominal|."""
     stability_radius: float | None = None
@@ -143,6 +146,10 @@ class ControlDesign:
             raise DesignError(f"rls_forgetting must be in (0, 1], got {self.rls_forgetting!r}")
         if not (0.0 < self.adapt_band < 1.0):
             raise DesignError(f"adapt_band must be in (0, 1), got {self.adapt_band!r}")
+        if self.adapt_metric not in ("plain", "relative"):
+            raise DesignError(
+                f"adapt_metric must be 'plain' or 'relative', got {self.adapt_metric!r}"
+            )
         if self.fuzzy not in ("rates", "off"):
             raise DesignError(f"fuzzy must be 'rates' or 'off', got {self.fuzzy!r}")
         radius = self.radius

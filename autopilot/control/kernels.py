@@ -31,7 +31,8 @@ FH_HI = 30  # projection box, upper
 FH_WRAP = 37  # 1.0: angle channel that wraps at +-pi (yaw)
 FH_FSC = 38  # fuzzy input scale: deg per rad (angles) or 1 per m (altitude)
 FH_RECENTRE = 39  # move the channel origin once |y - origin| exceeds this (inf = never)
-FH_NCP = 40
+FH_W = 40  # per-coefficient metric of the MIT step (1 = plain; theta_nom^2 = relative)
+FH_NCP = 47
 
 # ---- F-Hybrid state (per channel row) ----
 FX_TH = 0  # (r0 r1 s0 s1 s2 t0 t1) in use
@@ -181,7 +182,9 @@ def fhybrid_step(
         x[c, FX_PHI + 4] = p4
         x[c, FX_PHI + 5] = p5
         x[c, FX_PHI + 6] = p6
-        nrm = alpha_n + p0 * p0 + p1 * p1 + p2 * p2 + p3 * p3 + p4 * p4 + p5 * p5 + p6 * p6
+        nrm = alpha_n
+        for i in range(7):
+            nrm += cp[c, FH_W + i] * x[c, FX_PHI + i] * x[c, FX_PHI + i]
 
         # MIT step with fuzzy-scaled rates, then projection (box + stability).
         if fuzzy_on:
@@ -195,7 +198,7 @@ def fhybrid_step(
         k = ts * e / nrm
         for i in range(7):
             gam = gr if i < 2 else (gs if i < 5 else gt)
-            v = x[c, FX_TH + i] - k * gam * x[c, FX_PHI + i]
+            v = x[c, FX_TH + i] - k * gam * cp[c, FH_W + i] * x[c, FX_PHI + i]
             lo = cp[c, FH_LO + i]
             hi = cp[c, FH_HI + i]
             cand[i] = lo if v < lo else (hi if v > hi else v)
