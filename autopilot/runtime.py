@@ -15,6 +15,7 @@ commands with ``self.commands.register(MAV_CMD_..., handler)`` and streams with
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import sys
@@ -245,6 +246,11 @@ class Runtime:
         cfg = self.cfg
         if cfg.realtime:
             self._request_realtime()
+        # Everything built so far (numba, scipy, pymavlink's dialect: ~130 k objects) lives for
+        # the whole run; a full GC pass over it costs ~30 ms, longer than ten 400 Hz ticks.
+        # Freezing moves it out of the collector's sight; per-tick garbage stays collectable.
+        gc.collect()
+        gc.freeze()
         speed = "max" if cfg.speedup is None else f"{cfg.speedup:g}x"
         self.log(
             f"trirotor-sitl sysid {cfg.effective_sysid}, {self.vehicle.controller_name} at "
