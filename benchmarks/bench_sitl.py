@@ -177,7 +177,7 @@ def bench_latency(samples: int = 300) -> None:
                     vehicle = addr
         rtt = []
         rng = np.random.default_rng(0)
-        for i in range(samples):
+        for _ in range(samples):
             frame = enc.command_long_encode(1, 1, 511 + 1, 0, 30, 0, 0, 0, 0, 0, 0).pack(enc)
             enc.seq = (enc.seq + 1) & 255
             t_send = time.perf_counter()
@@ -259,7 +259,7 @@ def bench_breakdown(ticks: int = 3000) -> None:
     v.arm()
     pc = time.perf_counter
     acc = np.zeros(5)
-    for k in range(ticks):
+    for _ in range(ticks):
         t0 = pc()
         sens = sim.sensors()
         t1 = pc()
