@@ -18,7 +18,6 @@ import argparse
 import hashlib
 import json
 import os
-import sys
 import tempfile
 import warnings
 import zipfile
@@ -326,7 +325,11 @@ def load_surface(
         try:
             _save(surface, path)
         except OSError as exc:
-            print(f"trirotor: fuzzy cache not written ({exc}); using it in memory", file=sys.stderr)
+            warnings.warn(
+                f"fuzzy surface cache not written ({exc}); using the surface from memory",
+                RuntimeWarning,
+                stacklevel=2,
+            )
     _MEMO[memo_key] = surface
     return surface
 

@@ -162,3 +162,12 @@ def test_cli_build_verifies_the_default_cache(capsys):
     assert fuzzy.main(["--build"]) == 0
     assert "0.667, 0.500, 0.500" in capsys.readouterr().out
     assert fuzzy.main([]) == 2
+
+
+def test_unwritable_cache_dir_still_gives_a_surface(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    fuzzy._MEMO.clear()
+    with pytest.warns(RuntimeWarning, match="not written"):
+        s = fuzzy.load_surface((21, 11), directory=blocker / "sub")
+    assert s.gains.shape == (3, 21, 11)
