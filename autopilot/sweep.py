@@ -96,6 +96,7 @@ def fly(
     duration_s: float,
     record_dt_s: float,
     progress=None,
+    flight_options: dict | None = None,
 ) -> dict[str, np.ndarray]:
     """Fly every vehicle with ``controller``; dense Euler angles [deg] and ground contact."""
     from simulator.batch import BatchSimulation
@@ -103,7 +104,8 @@ def fly(
     n = len(params)
     design = ControlDesign.from_sim_params(base, ts_s=ts_s)
     geo = Geometry.from_sim_params(base)
-    fcs = [FlightControl(design, geo, controller=controller) for _ in range(n)]
+    opts = flight_options or {}
+    fcs = [FlightControl(design, geo, controller=controller, **opts) for _ in range(n)]
     sim = BatchSimulation(params, n)
     alt0 = 10.0
     sim.reset(

@@ -105,8 +105,9 @@ class FlightControl:
         ts = design.ts_s
         self._servo_decay = math.exp(-ts / tau_s) if tau_s > 0.0 else 0.0
         lag = tau_s / ts * (1.0 - self._servo_decay) if tau_s > 0.0 else 0.0
-        # Splitting the thrust for the lagging servo's mean angle is an option: measured worse
-        # than the plain split on the paper scenario (docs/CONTROL.md).
+        # Splitting the thrust for the lagging servo's mean angle is an option (the default
+        # is the commanded angle, as ArduPilot's AP_MotorsTri does); measured in
+        # docs/CONTROL.md: about neutral over Monte-Carlo campaigns.
         self._lag_frac = lag if servo_split else 0.0
         self._alpha_now = self._alpha_last
         self._started = False
