@@ -82,17 +82,6 @@ ALL_MODES: tuple[FlightMode, ...] = (
 _BY_NAME = {m.name: m for m in (*ALL_MODES, ACRO, AUTO_READY)}
 _BY_CODE = {(m.main, m.sub): m for m in (*ALL_MODES, ACRO, AUTO_READY)}
 
-#: MAV_STANDARD_MODE numbers (development.xml) for the modes that have one.
-STANDARD_MODE = {
-    "POSCTL": 1,  # POSITION_HOLD
-    "ALTCTL": 3,  # ALTITUDE_HOLD
-    "AUTO.RTL": 4,  # SAFE_RECOVERY (return)
-    "AUTO.MISSION": 5,
-    "AUTO.LAND": 6,
-    "AUTO.TAKEOFF": 7,
-}
-
-
 def encode_custom_mode(main: int, sub: int = 0) -> int:
     """PX4 ``custom_mode``: ``main << 16 | sub << 24``."""
     return ((int(main) & 0xFF) << 16) | ((int(sub) & 0xFF) << 24)
