@@ -14,10 +14,11 @@ What the controller sees is this estimate, never the simulator's truth.
   corrects the down velocity. Without GPS (``gps_fix < 3``) the horizontal estimate dead-reckons
   and is flagged invalid after ``GPS_TIMEOUT_S``.
 
-Accuracy (noise-free sensors, measured by tests/autopilot/test_estimator.py): attitude within
-0.05 deg of the truth over a 10 s manoeuvre with 20 deg/s rates, altitude within 2 cm and climb
-rate within 2 cm/s of the truth in a 1 m/s climb. With noise on, errors follow the sensor noise
-through the filter bandwidths ``KP_ACC`` (tilt), ``KP_MAG`` (heading), ``K_POS``/``K_VEL``.
+Accuracy (measured by tests/autopilot/test_vehicle.py, realistic preset, 100 Hz):
+- noise-free sensors, a +-15 deg rolling, yawing climb: roll/pitch within 0.3 deg of the
+  truth, height within 5 cm, climb rate within 5 cm/s;
+- ``SIM_NOISE = 1`` (seed 7), 10 s hover: roll/pitch rms 0.28 deg, yaw rms 0.6 deg, height
+  0.19 m mean (the 0.2 m baro bias), horizontal position 4 cm mean (GPS 0.3 m noise filtered).
 
 The kernel :func:`estimator_step` is pure (state in, new state out) and compiled with numba;
 :class:`Estimator` is the thin stateful wrapper the vehicle uses.

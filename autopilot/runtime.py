@@ -324,6 +324,8 @@ def main_loop(cfg: Config) -> int:
     except StartupError as exc:
         print(f"trirotor-sitl: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        return 130  # Ctrl-C while starting: nothing to flush yet
 
     def on_signal(signum, frame):
         rt.stop()

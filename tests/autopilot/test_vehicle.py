@@ -176,3 +176,35 @@ def test_sim_parameters_act_on_the_running_simulation(vehicle):
     assert vehicle.sim.motor_efficiency()[1] == 0.0
     run(vehicle, 0.1)
     assert vehicle.sim.truth().wind_ned_m_s[0] == pytest.approx(5.0)
+
+
+def test_estimator_with_sensor_noise_stays_within_the_noise_budget():
+    from simulator import Simulation, load_params
+
+    from autopilot.geo import DEFAULT_HOME, Home
+    from autopilot.parameters import ParamStore
+    from autopilot.vehicle import Vehicle
+
+    store = ParamStore()
+    store.set("SIM_NOISE", 1)
+    v = Vehicle(
+        Simulation(load_params("realistic"), seed=7, noise=True), store, Home(*DEFAULT_HOME)
+    )
+    hover_at_3m(v)
+    errs_att, errs_alt = [], []
+    prev = v.sim.truth()
+
+    def check(t):
+        nonlocal prev
+        e = v.est
+        errs_att.append(np.max(np.abs(np.asarray(e.euler_rad[:2]) - prev.euler_rad[:2])))
+        errs_alt.append(abs(-e.position_ned_m[2] - prev.altitude_m))
+        v.set_manual_input(ManualInput(0.0, 0.0, 0.0, 0.5, t))
+        prev = v.sim.truth()
+
+    run(v, 5.0, check)
+    # gyro 0.003 rad/s, accel 0.03 m/s^2 + bias, baro 0.1 m + 0.2 m bias, GPS 0.3 m / 0.05 m/s
+    assert math.degrees(np.sqrt(np.mean(np.square(errs_att)))) < 1.0
+    assert np.mean(errs_alt) < 0.5
+    tr = v.sim.truth()
+    assert abs(tr.altitude_m - 5.0) < 1.0 and max(abs(a) for a in tr.euler_rad[:2]) < 0.05
