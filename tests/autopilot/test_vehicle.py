@@ -179,11 +179,10 @@ def test_sim_parameters_act_on_the_running_simulation(vehicle):
 
 
 def test_estimator_with_sensor_noise_stays_within_the_noise_budget():
-    from simulator import Simulation, load_params
-
     from autopilot.geo import DEFAULT_HOME, Home
     from autopilot.parameters import ParamStore
     from autopilot.vehicle import Vehicle
+    from simulator import Simulation, load_params
 
     store = ParamStore()
     store.set("SIM_NOISE", 1)
