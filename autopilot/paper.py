@@ -69,8 +69,10 @@ class Scenario:
     flight_options: dict = field(default_factory=dict)
     """FlightControl keyword options (ablations), e.g. {"decouple": False}."""
     measurement: str = "truth"
-    """"truth": exact state (noise-free sensors, ideal estimator); "estimator": noisy sensors
-    through autopilot.estimator."""
+    """"truth": the exact state (an ideal estimator); "estimator": the sensors through
+    autopilot.estimator (see ``sensor_noise``)."""
+    sensor_noise: bool = True
+    """With measurement = "estimator": noisy, biased sensors (True) or exact ones."""
     seed: int = 0
 
 
@@ -105,6 +107,13 @@ SCENARIOS: dict[str, Callable[[], Scenario]] = {
         ts_s=0.0025,
         overrides={"physics_dt_s": 0.0005},
         design_preset_overrides={"physics_dt_s": 0.0005},
+    ),
+    "paper_sensors": lambda: Scenario(
+        "paper_sensors",
+        "paper scenario through noise-free sensors and the runtime's estimator "
+        "(autopilot/estimator.py) instead of the exact state",
+        measurement="estimator",
+        sensor_noise=False,
     ),
     "sensors": lambda: Scenario(
         "sensors",
@@ -159,8 +168,8 @@ def simulate(sc: Scenario, controller: str, progress: Callable[[float], None] | 
     fc = FlightControl(
         design, Geometry.from_sim_params(nominal), controller=controller, **sc.flight_options
     )
-    noise = sc.measurement == "estimator"
-    sim = Simulation(plant, seed=sc.seed, noise=noise)
+    use_est = sc.measurement == "estimator"
+    sim = Simulation(plant, seed=sc.seed, noise=use_est and sc.sensor_noise)
     e0 = tuple(math.radians(v) for v in sc.euler0_deg)
     sim.reset(
         position_ned_m=(0.0, 0.0, -sc.altitude0_m),
@@ -170,7 +179,7 @@ def simulate(sc: Scenario, controller: str, progress: Callable[[float], None] | 
         motors_at_hover=True,
     )
     est = None
-    if noise:
+    if use_est:
         mag = plant.sensors.mag_field_ned_gauss
         est = Estimator(gravity_m_s2=plant.gravity_m_s2, declination_rad=math.atan2(mag[1], mag[0]))
 
