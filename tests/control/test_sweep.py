@@ -41,7 +41,14 @@ def test_nominal_vehicle_settles():
     )
     summ, per = sweep.summarise(flight)
     assert summ["crashed"] == 0 and summ["settled_all_axes"] == 1
-    assert per[0]["phi"]["settling_s"] == pytest.approx(0.965, abs=0.02)
+    # the batch physics is the single-vehicle kernel: same roll response as trirotor-paper's
+    from autopilot import paper
+
+    single = {
+        r["signal"]: r
+        for r in paper.run_metrics(paper.simulate(paper.SCENARIOS["paper"](), "fhybrid"))
+    }
+    assert per[0]["phi"]["settling_s"] == pytest.approx(single["phi"]["settling_s"], abs=0.006)
 
 
 @pytest.mark.parametrize("argv", [["--n", "0"], ["--duration", "-1"], ["--ts", "nan"]])
