@@ -100,6 +100,7 @@ class Runtime:
                 raise StartupError(str(exc)) from None
             hook = self.tlog.write
         self.router = Router(self.links, sysid, 1, frame_hook=hook)
+        self.router.on_error = self._handler_error
         if cfg.signing_key is not None:
             from autopilot.mavlink.signing import SigningError, load_key, setup_signing
 
@@ -206,6 +207,11 @@ class Runtime:
         self.log(f"[{t:9.3f}] {SEVERITY_NAMES[severity]:6s} {text}")
         if self.router is not None:
             self.router.statustext(severity, text)
+
+    def _handler_error(self, text: str) -> None:
+        import traceback
+
+        self.log(f"error: {text}\n{traceback.format_exc()}")
 
     def _prearm_announce(self, t_s: float) -> None:
         why = tuple(self.vehicle.prearm_failures()) if not self.vehicle.armed else ()

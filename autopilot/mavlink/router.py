@@ -52,6 +52,7 @@ class Peer:
 class RouterStats:
     mistargeted: int = 0  # messages for another system or component
     unhandled: int = 0  # well-formed messages no service wanted
+    handler_errors: int = 0  # a service raised on a message (a bug: logged with traceback)
     tx_frames: int = 0
     rx_by_link: dict[str, RxCounters] = field(default_factory=dict)
 
@@ -77,6 +78,7 @@ class Router:
         self.frame_hook = frame_hook
         self.last_gcs_heartbeat_s = -math.inf
         self.decoder_setup: Callable[[Decoder], None] | None = None  # signing installs itself
+        self.on_error: Callable[[str], None] = lambda text: None
         for lk in links:
             for addr in lk.default_peers():
                 self._peer(lk, addr)
@@ -142,7 +144,12 @@ class Router:
             self.stats.mistargeted += 1
             return
         for svc in self.services:
-            if svc.handle(msg, peer):
+            try:
+                if svc.handle(msg, peer):
+                    return
+            except Exception as exc:  # one bad message must not stop the vehicle
+                self.stats.handler_errors += 1
+                self.on_error(f"{type(svc).__name__} failed on {msg.get_type()}: {exc!r}")
                 return
         self.stats.unhandled += 1
 

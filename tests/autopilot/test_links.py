@@ -149,3 +149,23 @@ def test_listening_on_a_port_in_use_is_a_clear_error():
             UdpListenLink("127.0.0.1", busy.getsockname()[1])
     finally:
         busy.close()
+
+
+def test_a_service_that_raises_is_contained_and_counted():
+    from .conftest import FakeLink
+
+    class Broken:
+        def handle(self, msg, peer):
+            raise RuntimeError("bug")
+
+        def tick(self, now_s):
+            pass
+
+    link = FakeLink()
+    r = Router([link], sysid=1)
+    errors = []
+    r.on_error = errors.append
+    r.services.extend([Broken(), Echo(r)])
+    link.inbox = [(Encoder(255).encode(M.MAVLink_ping_message(1, 1, 0, 0)), ("a", 1))] * 2
+    r.poll(0.0)
+    assert r.stats.handler_errors == 2 and "Broken failed on PING" in errors[0]
