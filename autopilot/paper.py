@@ -39,6 +39,9 @@ CONTROLLERS = ("fhybrid", "arst")
 LABELS = {"fhybrid": "F-Hybrid", "arst": "adaptive RST"}
 SIGNALS = ("phi", "theta", "psi", "h", "U")
 UNITS = {"phi": "deg", "theta": "deg", "psi": "deg", "h": "m", "U": "m/s"}
+REFERENCE_PHYSICS = {"integrator": "rk4", "physics_dt_s": 1e-4}
+"""CONTROL_SPEC §5: the Ts = 0.2 s paper scenarios integrate the plant with RK4 at 1e-4 s (the
+simulator's reference mode); the others use the emulator's own 1 ms step."""
 CLAIM = {"settling_s": 1.5, "overshoot_pct": 1.0, "e_ss": 0.01}
 """The paper's claim for F-Hybrid attitude (Section 4): 2 % settling <= 1.5 s, no overshoot
 (we allow 1 %), zero steady-state error (we allow 0.01 deg)."""
@@ -163,7 +166,10 @@ def simulate(sc: Scenario, controller: str, progress: Callable[[float], None] | 
 
     t_wall = time.perf_counter()
     nominal = load_params(sc.preset, overrides=sc.design_preset_overrides or None)
-    plant = load_params(sc.preset, overrides=sc.overrides) if sc.overrides else nominal
+    plant_overrides = dict(sc.overrides)
+    if sc.preset == "paper":
+        plant_overrides = {**REFERENCE_PHYSICS, **plant_overrides}
+    plant = load_params(sc.preset, overrides=plant_overrides) if plant_overrides else nominal
     design = ControlDesign.from_sim_params(nominal, ts_s=sc.ts_s, **sc.design_overrides)
     fc = FlightControl(
         design, Geometry.from_sim_params(nominal), controller=controller, **sc.flight_options
