@@ -46,7 +46,6 @@ FORCE_MAGIC = (21196.0, 2989.0)  # PX4 and ArduPilot "force" values of ARM_DISAR
 LANDED_ALT_M = 0.25  # estimate below this height with little vertical speed = on the ground
 LANDED_CLIMB_M_S = 0.3
 LANDED_CONFIRM_S = 0.5
-MANUAL_MODES = ("MANUAL", "STABILIZED", "ALTCTL")
 ALT_LEAD_M = 1.0  # ALTCTL: largest distance between the altitude target and the vehicle
 
 
