@@ -87,6 +87,7 @@ class _Completed:
     count: int
     result: int
     at_s: float
+    last_seq: int  # the item whose arrival ended the upload (the last, or the refused one)
 
 
 class MissionProtocol:
@@ -287,7 +288,7 @@ class MissionProtocol:
         if count == 0:
             self._uploads.pop(peer, None)
             self.store.clear()
-            self._completed[peer] = _Completed(0, mi.MISSION_ACCEPTED, now_s)
+            self._completed[peer] = _Completed(0, mi.MISSION_ACCEPTED, now_s, -1)
             self._on_change("cleared")
             return [(self._ack(peer, mi.MISSION_ACCEPTED, MISSION), peer)]
         self._uploads[peer] = _Upload(count, now_s, last_progress_s=now_s, last_request_s=now_s)
@@ -306,8 +307,10 @@ class MissionProtocol:
         up = self._uploads.get(peer)
         if up is None or mtype != MISSION:
             done = self._completed.get(peer)
-            if up is None and done is not None and int(msg.seq) == done.count - 1:
-                return [(self._ack(peer, done.result, MISSION), peer)]  # our ACK was lost
+            if up is None and done is not None and int(msg.seq) == done.last_seq:
+                # The client repeats the item that ended its upload: our ACK (accepted or
+                # refused) was lost, so it gets the same answer again.
+                return [(self._ack(peer, done.result, MISSION), peer)]
             return []  # an item nobody asked for: drop it
         seq = int(msg.seq)
         if seq < up.next_seq:
@@ -325,18 +328,22 @@ class MissionProtocol:
             return [(self._request(peer, up.next_seq), peer)]
         result, bad = mi.validate_mission(up.items)
         if result != mi.MISSION_ACCEPTED:
-            return self._fail(peer, up, result, bad, now_s)
+            return self._fail(peer, up, result, bad, now_s, last_seq=up.count - 1)
         del self._uploads[peer]
         self.store.replace(up.items)
-        self._completed[peer] = _Completed(up.count, mi.MISSION_ACCEPTED, now_s)
+        self._completed[peer] = _Completed(up.count, mi.MISSION_ACCEPTED, now_s, up.count - 1)
         self._downloads.clear()  # snapshots of the old mission are stale now
         self._on_change("uploaded")
         self._statustext(6, f"Mission accepted: {up.count} items")
         return [(self._ack(peer, mi.MISSION_ACCEPTED, MISSION), peer)]
 
-    def _fail(self, peer, up: _Upload, result: int, seq: int, now_s: float) -> list[Outgoing]:
+    def _fail(
+        self, peer, up: _Upload, result: int, seq: int, now_s: float, last_seq: int | None = None
+    ) -> list[Outgoing]:
+        """End the upload with ``result`` (item ``seq`` is at fault; ``last_seq`` arrived last)."""
         del self._uploads[peer]
-        self._completed[peer] = _Completed(up.count, result, now_s)
+        last = seq if last_seq is None else last_seq
+        self._completed[peer] = _Completed(up.count, result, now_s, last)
         name = mavlink.enums["MAV_MISSION_RESULT"][result].name
         self._statustext(4, f"Mission item {seq} rejected: {name}; old mission kept")
         return [(self._ack(peer, result, MISSION), peer)]

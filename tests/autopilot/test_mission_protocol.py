@@ -336,3 +336,14 @@ def test_download_request_abandons_the_same_peers_upload():
     m = only(h.send(mavlink.MAVLink_mission_request_int_message(1, 1, 1, 0)), "MISSION_ITEM_INT")
     assert m.seq == 1 and h.store.items == old
     assert [m for m, _ in h.proto.tick(h.t + 0.5) if m.get_type() == "MISSION_REQUEST_INT"] == []
+
+
+def test_refusal_ack_is_repeated_when_the_client_repeats_the_refused_item():
+    # Over a lossy link the refusal ACK can be lost; the client then resends the item.
+    h = Harness()
+    h.send(count(3))
+    h.send(item_int(0))
+    bad = item_int(1, 183, frame=mi.FRAME_MISSION)  # DO_SET_SERVO
+    assert only(h.send(bad), "MISSION_ACK").type == mi.MISSION_UNSUPPORTED
+    assert only(h.send(bad), "MISSION_ACK").type == mi.MISSION_UNSUPPORTED
+    assert h.send(item_int(0)) == []  # anything else from the dead upload: dropped
