@@ -35,13 +35,26 @@ MAV_MISSION_ACCEPTED = 0
 MAV_PARAM_TYPE_REAL32 = 9
 ATTITUDE_TARGET_IGNORE_RATES = 0x07  # ignore body roll/pitch/yaw rates: attitude + thrust
 OFFBOARD_RATE_HZ = 20.0
+HOME_POSITION_ID = 242
 
 MISSION_RESULTS = {
-    0: "ACCEPTED", 1: "ERROR", 2: "UNSUPPORTED_FRAME", 3: "UNSUPPORTED", 4: "NO_SPACE",
-    5: "INVALID", 6: "INVALID_PARAM1", 7: "INVALID_PARAM2", 8: "INVALID_PARAM3",
-    9: "INVALID_PARAM4", 10: "INVALID_PARAM5_X", 11: "INVALID_PARAM6_Y", 12: "INVALID_PARAM7",
-    13: "INVALID_SEQUENCE", 14: "DENIED", 15: "OPERATION_CANCELLED",
-}  # fmt: skip
+    0: "ACCEPTED",
+    1: "ERROR",
+    2: "UNSUPPORTED_FRAME",
+    3: "UNSUPPORTED",
+    4: "NO_SPACE",
+    5: "INVALID",
+    6: "INVALID_PARAM1",
+    7: "INVALID_PARAM2",
+    8: "INVALID_PARAM3",
+    9: "INVALID_PARAM4",
+    10: "INVALID_PARAM5_X",
+    11: "INVALID_PARAM6_Y",
+    12: "INVALID_PARAM7",
+    13: "INVALID_SEQUENCE",
+    14: "DENIED",
+    15: "OPERATION_CANCELLED",
+}
 
 
 class TransactionError(RuntimeError):
@@ -177,6 +190,22 @@ class MavClient:
             return
         self._streams_requested = True
         self._send_heartbeat()  # udpin: the first moment we know where the vehicle is
+        # Home is sent on request by PX4-style vehicles (MAVSDK asks the same way); takeoff
+        # altitudes are relative to it. The COMMAND_ACK lands in the log like any other.
+        self.send(
+            "command_long_send",
+            msg.get_srcSystem(),
+            msg.get_srcComponent(),
+            cmd.MAV_CMD_REQUEST_MESSAGE,
+            0,
+            float(HOME_POSITION_ID),
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+        )
         if msg.autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA:
             # ArduPilot streams nothing to a new GCS until asked (SRx_ parameters).
             self.send("request_data_stream_send", msg.get_srcSystem(), 1, 0, 10, 1)
@@ -276,13 +305,28 @@ class MavClient:
         nan = math.nan
         if v.autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA:
             p7 = altitude_m  # ArduPilot: relative to home, in GUIDED
-        elif v.home_alt_m is not None:
-            p7 = v.home_alt_m + altitude_m
         else:
-            raise TransactionError(
-                "no HOME_POSITION from the vehicle yet; cannot set takeoff altitude"
-            )
+            home = self.home_altitude_m()
+            if home is None:
+                raise TransactionError("the vehicle reports no home altitude; cannot take off")
+            p7 = home + altitude_m
         self._checked(cmd.MAV_CMD_NAV_TAKEOFF, (nan, 0.0, 0.0, nan, nan, nan, p7))
+
+    def home_altitude_m(self, wait_s: float = 2.0) -> float | None:
+        """Home altitude AMSL [m]: HOME_POSITION (asked for if missing), else the difference of
+        GLOBAL_POSITION_INT's AMSL and relative altitudes."""
+        v = self.store.view(self.clock())
+        if v.home_alt_m is None:
+            self.command_long(cmd.MAV_CMD_REQUEST_MESSAGE, (float(HOME_POSITION_ID),))
+            deadline = time.monotonic() + wait_s
+            while v.home_alt_m is None and time.monotonic() < deadline:
+                time.sleep(0.05)
+                v = self.store.view(self.clock())
+        if v.home_alt_m is not None:
+            return v.home_alt_m
+        if v.alt_amsl_m is not None and v.alt_m is not None:
+            return v.alt_amsl_m - v.alt_m
+        return None
 
     def land(self) -> None:
         nan = math.nan
@@ -450,10 +494,23 @@ class MavClient:
                     sent_any = True
                     it = items[seq]
                     self.send(
-                        "mission_item_int_send", sysid, compid, seq, it.frame, it.command,
-                        1 if seq == 0 else 0, it.autocontinue, it.param1, it.param2, it.param3,
-                        it.param4, it.x, it.y, it.z, MAV_MISSION_TYPE_MISSION,
-                    )  # fmt: skip
+                        "mission_item_int_send",
+                        sysid,
+                        compid,
+                        seq,
+                        it.frame,
+                        it.command,
+                        1 if seq == 0 else 0,
+                        it.autocontinue,
+                        it.param1,
+                        it.param2,
+                        it.param3,
+                        it.param4,
+                        it.x,
+                        it.y,
+                        it.z,
+                        MAV_MISSION_TYPE_MISSION,
+                    )
             finally:
                 self._drop(w)
 
@@ -483,9 +540,17 @@ class MavClient:
         q = euler_deg_to_quaternion(roll, pitch, yaw)
         ms = int(self.clock() * 1000) & 0xFFFFFFFF
         self.send(
-            "set_attitude_target_send", ms, sysid, compid, ATTITUDE_TARGET_IGNORE_RATES, q,
-            0.0, 0.0, 0.0, float(thrust),
-        )  # fmt: skip
+            "set_attitude_target_send",
+            ms,
+            sysid,
+            compid,
+            ATTITUDE_TARGET_IGNORE_RATES,
+            q,
+            0.0,
+            0.0,
+            0.0,
+            float(thrust),
+        )
 
 
 def _param_name(msg: Any) -> str:
@@ -495,9 +560,19 @@ def _param_name(msg: Any) -> str:
 
 def _item_from_msg(m: Any) -> MissionItem:
     return MissionItem(
-        m.seq, m.frame, m.command, m.param1, m.param2, m.param3, m.param4, m.x, m.y, m.z,
-        m.current, m.autocontinue,
-    )  # fmt: skip
+        m.seq,
+        m.frame,
+        m.command,
+        m.param1,
+        m.param2,
+        m.param3,
+        m.param4,
+        m.x,
+        m.y,
+        m.z,
+        m.current,
+        m.autocontinue,
+    )
 
 
 class OffboardStreamer:

@@ -29,6 +29,7 @@ class FakeVehicle:
         self.heartbeats = True
         self.armed = False
         self.landed_state = 1  # EXTENDED_SYS_STATE: on ground
+        self.send_home = True  # HOME_POSITION with the heartbeat (else only GLOBAL_POSITION_INT)
         self.mission: list = []
         self.received: list = []
         self._stop = threading.Event()
@@ -59,9 +60,14 @@ class FakeVehicle:
                 base = 1 | (128 if self.armed else 0)
                 self.mav.heartbeat_send(15, 12, base, 3 << 16, 4)
                 self.mav.extended_sys_state_send(0, self.landed_state)
-                self.mav.home_position_send(
-                    473977420, 85455940, 488000, 0, 0, 0, [1, 0, 0, 0], 0, 0, 0
-                )
+                if self.send_home:
+                    self.mav.home_position_send(
+                        473977420, 85455940, 488000, 0, 0, 0, [1, 0, 0, 0], 0, 0, 0
+                    )
+                else:  # 2 m above a home at 488 m AMSL
+                    self.mav.global_position_int_send(
+                        0, 473977420, 85455940, 490000, 2000, 0, 0, 0, 0
+                    )
             try:
                 data, _ = self.sock.recvfrom(2048)
             except TimeoutError:

@@ -17,7 +17,7 @@ import pytest
 from pymavlink import mavutil
 from textual.widgets import DataTable, Input, Static
 
-from gcs_tui.app import GcsApp
+from gcs_tui.app import GcsApp, in_air
 from gcs_tui.connection import parse_connection
 from gcs_tui.link import MavClient
 from gcs_tui.screens.modals import ConfirmScreen
@@ -59,8 +59,17 @@ def checker(sitl):
     return conn
 
 
+def drain(conn) -> None:
+    """Read what queued up while the app ran: a full socket buffer would drop the answer."""
+    drained = 0
+    while conn.recv_msg() is not None:
+        drained += 1
+    conn.mav.heartbeat_send(6, 8, 0, 0, 4)
+
+
 def read_param(conn, name: str) -> float:
     for _ in range(5):
+        drain(conn)
         conn.mav.param_request_read_send(1, 1, name.encode(), -1)
         m = conn.recv_match(type="PARAM_VALUE", blocking=True, timeout=1.0)
         while m is not None and m.param_id != name:
@@ -83,12 +92,15 @@ async def test_arm_mode_change_and_disarm(sitl_factory):  # noqa: F811
         await pilot.pause(0.2)
         await pilot.press("down", "down", "enter")  # STABILIZED -> ACRO -> ALTCTL
         assert await until(pilot, lambda: view(app).mode == "ALTCTL", 5.0)
-        # ALTCTL armed on the pad reports "taking off": disarming asks, then forces
-        assert await until(pilot, lambda: view(app).landed_state == 3, 5.0)
+        on_pad = not in_air(view(app))
         await pilot.press("D")
-        assert await until(pilot, lambda: isinstance(app.screen, ConfirmScreen), 2.0)
-        await pilot.press("y")
-        assert await until(pilot, lambda: not view(app).armed, 5.0)
+        if on_pad:  # no confirmation on the ground: the vehicle disarms at once
+            assert await until(pilot, lambda: not view(app).armed, 5.0)
+            assert not any("force" in ln.text for ln in app.store.messages_after(0))
+        else:  # a vehicle that reports "taking off" here: the pilot is asked first
+            assert await until(pilot, lambda: isinstance(app.screen, ConfirmScreen), 2.0)
+            await pilot.press("y")
+            assert await until(pilot, lambda: not view(app).armed, 5.0)
         texts = [ln.text for ln in app.store.messages_after(0)]
         assert "ARM/DISARM: ACCEPTED" in texts and "SET MODE: ACCEPTED" in texts
 
@@ -143,6 +155,7 @@ async def test_mission_upload_from_a_plan_file(sitl_factory):  # noqa: F811
             await pilot.press("enter")
             table = app.screen.query_one(DataTable)
             assert await until(pilot, lambda: table.row_count == 4, 10.0)
+        drain(conn)
         conn.mav.mission_request_list_send(1, 1, 0)
         count = conn.recv_match(type="MISSION_COUNT", blocking=True, timeout=3)
         assert count is not None and count.count == 4
@@ -183,6 +196,12 @@ async def test_offboard_nudge_rolls_the_vehicle_and_leaving_stops_it(sitl_factor
         await pilot.press("1")  # leaving the screen stops the stream; the vehicle must fail safe
         assert await until(pilot, lambda: view(app).mode != "OFFBOARD", 5.0)
         assert not app.client.offboard.running
+        assert view(app).landed_state == 2  # still flying: disarming must ask, then force
+        await pilot.press("D")
+        assert await until(pilot, lambda: isinstance(app.screen, ConfirmScreen), 2.0)
+        await pilot.press("y")
+        assert await until(pilot, lambda: not view(app).armed, 5.0)
+        assert any("forced" in ln.text for ln in app.store.messages_after(0))
 
 
 @pytest.mark.asyncio

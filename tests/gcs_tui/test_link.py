@@ -84,6 +84,25 @@ def test_takeoff_sends_amsl_altitude_from_home(pair):
         client.takeoff(math.nan)
 
 
+def test_takeoff_without_home_position_uses_the_global_position_altitudes():
+    port = free_port()
+    store = TelemetryStore()
+    client = MavClient(parse_connection(f"udpin:127.0.0.1:{port}"), store)
+    client.start()
+    vehicle = FakeVehicle(port)
+    vehicle.send_home = False
+    with vehicle:
+        try:
+            assert wait_for(lambda: store.view(time.monotonic()).alt_m == 2.0)
+            client.takeoff(5.0)
+        finally:
+            client.close()
+    takeoff = [m for m in vehicle.of_type("COMMAND_LONG") if m.command == 22][-1]
+    assert takeoff.param7 == pytest.approx(493.0)  # home 490 - 2 = 488 m AMSL, + 5 m
+    asked = [m for m in vehicle.of_type("COMMAND_LONG") if m.command == 512]
+    assert asked and asked[-1].param1 == 242.0  # HOME_POSITION was requested first
+
+
 def test_parameter_set_shows_the_echo_and_detects_refusal(pair):
     client, _ = pair
     assert client.fetch_params(timeout_s=3.0) == 3
