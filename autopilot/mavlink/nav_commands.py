@@ -29,6 +29,7 @@ from autopilot.mission_items import MissionStore
 from autopilot.navigation import ON_GROUND, VehicleNavigator
 
 _AMSL_FRAMES = {M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT}
+INT32_MAX = 2**31 - 1
 
 
 class MissionService:
@@ -157,8 +158,11 @@ class NavCommands:
         if not v.armed or v.landed_state == ON_GROUND:
             return Result(DENIED, text="reposition refused: take off first")
         if cmd.is_int:
-            lat = cmd.x * 1e-7 if cmd.x != 0 or cmd.y != 0 else math.nan
-            lon = cmd.y * 1e-7 if cmd.x != 0 or cmd.y != 0 else math.nan
+            # COMMAND_INT has no NaN for x/y: INT32_MAX (MAVLink's "unset") or 0/0 keep the
+            # current position (QGC's "change altitude" sends INT32_MAX).
+            unset = (cmd.x == 0 and cmd.y == 0) or INT32_MAX in (cmd.x, cmd.y)
+            lat = math.nan if unset else cmd.x * 1e-7
+            lon = math.nan if unset else cmd.y * 1e-7
             amsl = cmd.frame in _AMSL_FRAMES
         else:
             lat, lon, amsl = cmd.p(5), cmd.p(6), True
