@@ -62,7 +62,9 @@ class GuidanceLimits:
     xy_pos_p: float = 1.5  # 1/s^2, position error -> acceleration
     xy_vel_p: float = 2.5  # 1/s, velocity error -> acceleration
     xy_vel_i: float = 0.2  # 1/s^3, integral of the position error while holding (wind)
-    xy_int_max_m_s2: float = 2.0  # anti-windup bound of the integral term
+    # Anti-windup bound of the integral term: 5 m/s^2 (27 deg of tilt) holds position in a
+    # 5 m/s wind, whose drag on this airframe is g / 15 * 5 = 3.3 m/s^2.
+    xy_int_max_m_s2: float = 5.0
     xy_leash_m: float = 5.0  # largest lead of the reference over the vehicle
     # Nominal linear drag c_d / m (1/s): the simulator's ArduPilot-style drag g / v_term with
     # v_term = 15 m/s. Fed forward on the velocity setpoint so the integrator only has to learn

@@ -190,3 +190,15 @@ def test_posctl_sticks_fly_heading_relative_and_centre_holds():
     p_b = f.sim.truth().position_ned_m
     assert math.hypot(p_b[0] - p_a[0], p_b[1] - p_a[1]) < 0.3
     assert abs(p_b[2] - p_a[2]) < 0.2 and -p_b[2] > 7.0
+
+
+def test_hold_position_in_a_steady_wind():
+    # 5 m/s from the west pushes with g/15 * 5 = 3.3 m/s^2; the hold integrator takes it up.
+    f = Flight(params={"SIM_WIND_E": 5.0})
+    assert f.vehicle.set_mode(md.AUTO_LOITER).ok and f.vehicle.arm().ok
+    f.nav.takeoff(f.vehicle, 10.0)
+    assert f.run(20, until=lambda f: f.vehicle.mode.name == "AUTO.LOITER")
+    f.run(30)
+    last = f.trace[-200:]  # the last 10 s
+    assert max(math.hypot(n, e) for _, n, e, *_ in last) < 0.3
+    assert all(abs(h - 10.0) < 0.3 for *_, h, _, _ in last)
