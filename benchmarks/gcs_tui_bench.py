@@ -1,22 +1,27 @@
-"""Figures for the terminal ground station: ingest throughput, redraw cost, live lag at 250 Hz.
+"""Figures for the terminal ground station: ingest throughput, redraw cost, lag at 250 Hz.
 
     .venv/bin/python benchmarks/gcs_tui_bench.py            # all three
     .venv/bin/python benchmarks/gcs_tui_bench.py --no-live  # without starting the emulator
 
 1. ingest: MAVLink 2 bytes -> pymavlink parse -> TelemetryStore.ingest, messages per second.
 2. redraw: one full dashboard redraw at 120x40 (our widgets + Textual's paint), ms per frame.
-3. live: the real emulator with ATTITUDE and ATTITUDE_TARGET raised to 250 Hz; the app runs
-   for 10 s and reports messages/s received, redraws/s and the event loop's lag (a 100 Hz
-   timer measures how late it fires: what a key press would wait).
+3. replay: the recorded flight with ATTITUDE and ATTITUDE_TARGET at 250 Hz each, sent over UDP
+   in real time by another thread; the app runs for 10 s and reports messages/s received, the
+   ATTITUDE rate, redraws/s and the event loop's lag (a 100 Hz timer measures how late it
+   fires: what a key press would wait).
+4. live: the same against the real emulator, with ATTITUDE and ATTITUDE_TARGET asked for at
+   250 Hz (it streams at most at its 100 Hz control rate).
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import socket
 import statistics
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -26,6 +31,7 @@ from gcs_tui.app import GcsApp
 from gcs_tui.connection import parse_connection
 from gcs_tui.link import MavClient
 from gcs_tui.store import TelemetryStore
+from tests.gcs_tui.conftest import free_port
 from tests.gcs_tui.flight_data import Radio, feed, flight
 
 
@@ -69,6 +75,66 @@ async def bench_redraw(frames: int = 100) -> None:
     )
 
 
+async def measure(app: GcsApp, store: TelemetryStore, seconds: float, label: str) -> None:
+    """Run the app for ``seconds`` and print rates and the event loop's lag."""
+    lags: list[float] = []
+    p0, r0 = store.view(time.monotonic()).packets, app.redraws
+    a0 = store.type_counts().get("ATTITUDE", 0)
+    t_start = time.monotonic()
+    expected = time.monotonic() + 0.01
+    while time.monotonic() - t_start < seconds:
+        await asyncio.sleep(0.01)
+        now = time.monotonic()
+        lags.append(max(0.0, now - expected))
+        expected = now + 0.01
+    dt = time.monotonic() - t_start
+    v = store.view(time.monotonic())
+    att_hz = (store.type_counts().get("ATTITUDE", 0) - a0) / dt
+    lags.sort()
+    print(
+        f"{label}: {(v.packets - p0) / dt:,.0f} msg/s received, ATTITUDE {att_hz:.0f} Hz "
+        f"({v.lost} lost, {v.bad_data} bad), {(app.redraws - r0) / dt:.1f} redraws/s, "
+        f"event-loop lag p50 {lags[len(lags) // 2] * 1e3:.1f} ms, "
+        f"p95 {lags[int(len(lags) * 0.95)] * 1e3:.1f} ms, max {lags[-1] * 1e3:.1f} ms"
+    )
+
+
+async def bench_replay(seconds: float = 10.0) -> None:
+    """The recorded flight with ATTITUDE and ATTITUDE_TARGET at 250 Hz each, sent over UDP in
+    real time by a separate thread, as a fast vehicle would."""
+    port = free_port()
+    store = TelemetryStore()
+    client = MavClient(parse_connection(f"udpin:127.0.0.1:{port}"), store)
+    client.start()
+    app = GcsApp(store, client, "bench")
+    stop = threading.Event()
+
+    def blast() -> None:
+        radio = Radio()
+        msgs = flight(seconds + 5.0, att_hz=250.0)
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        t0 = time.monotonic()
+        for t, m in msgs:
+            if stop.is_set():
+                break
+            delay = t0 + t - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            sock.sendto(radio.wire(m), ("127.0.0.1", port))
+        sock.close()
+
+    sender = threading.Thread(target=blast, daemon=True)
+    try:
+        async with app.run_test(size=(120, 40)) as pilot:
+            sender.start()
+            while not store.view(time.monotonic()).connected:
+                await pilot.pause(0.05)
+            await measure(app, store, seconds, "replay over UDP")
+    finally:
+        stop.set()
+        client.close()
+
+
 async def bench_live(seconds: float = 10.0) -> None:
     from tests.e2e.conftest import start_sitl
 
@@ -77,7 +143,6 @@ async def bench_live(seconds: float = 10.0) -> None:
     client = MavClient(parse_connection(f"udpin:127.0.0.1:{sitl.gcs_port}"), store)
     client.start()
     app = GcsApp(store, client, "bench")
-    lags: list[float] = []
     try:
         async with app.run_test(size=(120, 40)) as pilot:
             while not store.view(time.monotonic()).connected:
@@ -85,28 +150,10 @@ async def bench_live(seconds: float = 10.0) -> None:
             await asyncio.to_thread(client.set_message_interval, 30, 250.0)  # ATTITUDE
             await asyncio.to_thread(client.set_message_interval, 83, 250.0)  # ATTITUDE_TARGET
             await pilot.pause(1.0)
-            p0, r0 = store.view(time.monotonic()).packets, app.redraws
-            t_start = time.monotonic()
-            expected = time.monotonic() + 0.01
-            while time.monotonic() - t_start < seconds:
-                await asyncio.sleep(0.01)
-                now = time.monotonic()
-                lags.append(max(0.0, now - expected))
-                expected = now + 0.01
-            dt = time.monotonic() - t_start
-            v = store.view(time.monotonic())
-            att = len(store.window(["roll"], time.monotonic() - 1.0).get("roll", ((), ()))[0])
+            await measure(app, store, seconds, "live emulator")
     finally:
         client.close()
         sitl.stop()
-    lags.sort()
-    print(
-        f"live: {(v.packets - p0) / dt:,.0f} msg/s received ({v.lost} lost, {v.bad_data} bad), "
-        f"{(app.redraws - r0) / dt:.1f} redraws/s, "
-        f"event-loop lag p50 {lags[len(lags) // 2] * 1e3:.1f} ms, "
-        f"p95 {lags[int(len(lags) * 0.95)] * 1e3:.1f} ms, max {lags[-1] * 1e3:.1f} ms; "
-        f"roll plot keeps {att} samples/s (50 Hz decimation)"
-    )
 
 
 def main() -> None:
@@ -115,6 +162,7 @@ def main() -> None:
     args = ap.parse_args()
     bench_ingest()
     asyncio.run(bench_redraw())
+    asyncio.run(bench_replay())
     if not args.no_live:
         asyncio.run(bench_live())
 

@@ -224,6 +224,7 @@ class TelemetryStore:
         self._seq: dict[tuple[int, int], int] = {}
         self._lost = 0
         self._bad = 0
+        self._type_counts: dict[str, int] = {}
         self._have_vfr = False
         self._have_global = False
         self.version = 0  # bumps on every change, so the UI redraws only when needed
@@ -238,6 +239,7 @@ class TelemetryStore:
                 self._bad += 1
                 return
             self._packets += 1
+            self._type_counts[mtype] = self._type_counts.get(mtype, 0) + 1
             self._rx_times.append(now_s)
             while self._rx_times and self._rx_times[0] < now_s - 2.0:
                 self._rx_times.popleft()
@@ -407,6 +409,11 @@ class TelemetryStore:
                 if s is not None:
                     out[n] = s.window(t0_s)
             return out
+
+    def type_counts(self) -> dict[str, int]:
+        """Messages received so far, by message type (valid frames only)."""
+        with self._lock:
+            return dict(self._type_counts)
 
     def internal_names(self) -> list[str]:
         with self._lock:

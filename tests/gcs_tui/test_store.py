@@ -71,6 +71,7 @@ def test_packet_rate_drops_and_bad_frames_are_counted():
         ):
             store.ingest(m, k / 100.0)
     assert store.view(1.99).packet_rate_hz == 100.0
+    assert store.type_counts() == {"HEARTBEAT": 2, "ATTITUDE": 198}
     assert store.view(3.5).packet_rate_hz == 0.0  # silence
     radio.wire(mavlink2.MAVLink_attitude_message(0, 0, 0, 0, 0, 0, 0))  # sent, never arrives
     radio.wire(mavlink2.MAVLink_attitude_message(0, 0, 0, 0, 0, 0, 0))
