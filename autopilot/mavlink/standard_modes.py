@@ -105,7 +105,7 @@ class StandardModesService:
     answers the two standard-modes message ids and hands every other request to the handler
     that was registered before. ``get_mode()`` returns the vehicle's current FlightMode;
     ``set_mode(mode)`` returns a MAV_RESULT (and the text to show), as ``Vehicle.set_mode``.
-    The messages a request asks for are sent right after its COMMAND_ACK (on the next tick).
+    The messages a request asks for follow its COMMAND_ACK at once (``Result.followups``).
     """
 
     def __init__(
@@ -120,7 +120,6 @@ class StandardModesService:
         self.get_mode = get_mode
         self.set_mode = set_mode
         self.interval_s = interval_s
-        self._pending: list[tuple[Any, Any]] = []
         self._last_sent: tuple[int, float] | None = None
         self._previous_request = commands.handlers.get(REQUEST_MESSAGE)
         commands.register(REQUEST_MESSAGE, self._on_request_message)
@@ -132,17 +131,17 @@ class StandardModesService:
             modes = available_modes()
             index = cmd.p(2)
             if not math.isfinite(index) or index == 0:
-                self._pending += [(m, peer) for m in modes]
+                chosen = tuple(modes)
             elif float(index).is_integer() and 1 <= index <= len(modes):
-                self._pending.append((modes[int(index) - 1], peer))
+                chosen = (modes[int(index) - 1],)
             else:
                 return Result(
                     DENIED, text=f"AVAILABLE_MODES index {index:g} out of 1..{len(modes)}"
                 )
-            return Result(ACCEPTED, result_param2=AVAILABLE_MODES_ID)
+            return Result(ACCEPTED, result_param2=AVAILABLE_MODES_ID, followups=chosen)
         if msg_id == CURRENT_MODE_ID:
-            self._pending.append((current_mode(self.get_mode()), peer))
-            return Result(ACCEPTED, result_param2=CURRENT_MODE_ID)
+            msg = current_mode(self.get_mode())
+            return Result(ACCEPTED, result_param2=CURRENT_MODE_ID, followups=(msg,))
         if self._previous_request is not None:
             return self._previous_request(cmd, peer)
         return Result(UNSUPPORTED)
@@ -160,9 +159,6 @@ class StandardModesService:
         return False  # no messages of its own: requests arrive as commands
 
     def tick(self, now_s: float) -> None:
-        pending, self._pending = self._pending, []
-        for m, peer in pending:
-            self.router.send(m, peer)
         mode = self.get_mode()
         last = self._last_sent
         if last is None or last[0] != mode.custom_mode or now_s - last[1] >= self.interval_s:

@@ -76,20 +76,18 @@ def test_available_modes_table_is_complete_and_px4_encoded():
 
 
 def test_request_all_modes_sends_every_one_after_the_ack():
-    router, commands, svc, _ = rig()
+    router, commands, _, _ = rig()
     commands.execute(request(M.MAVLINK_MSG_ID_AVAILABLE_MODES, 0.0), Peer())
-    ((ack, _),) = router.sent  # the ACK first; the modes follow on the next tick
+    ack = router.sent[0][0]  # the ACK first, the modes right after it
     assert ack.get_type() == "COMMAND_ACK" and ack.result == ACCEPTED
-    svc.tick(0.0)
     modes = [m for m, p in router.sent if getattr(m, "get_type", lambda: "")() == "AVAILABLE_MODES"]
     assert len(modes) == len(md.ALL_MODES)
     assert modes[-1].mode_index == modes[-1].number_modes  # QGC's "we are done" condition
 
 
 def test_request_one_mode_by_index_and_out_of_range():
-    router, commands, svc, _ = rig()
+    router, commands, _, _ = rig()
     commands.execute(request(M.MAVLINK_MSG_ID_AVAILABLE_MODES, 3.0), Peer())
-    svc.tick(0.0)
     modes = [m for m, p in router.sent if getattr(m, "get_type", lambda: "")() == "AVAILABLE_MODES"]
     assert [m.mode_index for m in modes] == [3]
     res = commands.execute(request(M.MAVLINK_MSG_ID_AVAILABLE_MODES, 99.0), Peer())
