@@ -168,7 +168,7 @@ DEFAULT_DEFS: tuple[ParamDef, ...] = (
         0,
         1,
         "",
-        "Faster than real time, cap each stream at its rate per wall second",
+        "At --speedup max, cap each stream at its rate per wall second",
         True,
         _ONOFF,
     ),

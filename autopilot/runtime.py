@@ -169,7 +169,8 @@ class Runtime:
             self.store,
             self.commands,
             load=lambda: self.scheduler.load(),
-            wall=lambda: self.scheduler.wall(),
+            # only unpaced runs are capped: at --speedup X rates scale with X as in PX4 SITL
+            wall=(lambda: self.scheduler.wall()) if self.cfg.speedup is None else None,
         )
         install_vehicle_commands(self.commands, self.vehicle)
         r.services.extend([self.housekeeping, self.commands, self.params, self.offboard])

@@ -103,8 +103,8 @@ class TelemetryService:
         wall: Callable[[], float] | None = None,
     ) -> None:
         """``vehicle`` is an :class:`autopilot.vehicle.Vehicle`; ``load()`` the loop's CPU
-        load (0..1) for SYS_STATUS; ``wall()`` the scheduler's wall clock (s), used to cap
-        stream rates per wall second when running faster than real time (TEL_WALL_CAP)."""
+        load (0..1) for SYS_STATUS; ``wall()`` the scheduler's wall clock (s), given for
+        unpaced runs only, caps stream rates per wall second (TEL_WALL_CAP)."""
         self.router = router
         self.v = vehicle
         self.store = store
@@ -188,10 +188,12 @@ class TelemetryService:
     def tick(self, now_s: float) -> None:
         """Send every stream that is due at simulated time ``now_s``.
 
-        With TEL_WALL_CAP a stream also waits until 0.9 of its period has passed on the wall
-        clock since it last went out: at ``--speedup max`` clients get the nominal rates per
-        wall second instead of hundreds of times more (the trajectory is unaffected, telemetry
-        is output only). In real time the cap never binds.
+        With a wall clock (given for ``--speedup max`` only) and TEL_WALL_CAP, a stream also
+        waits until 0.9 of its period has passed on the wall clock since it last went out, so
+        clients get the nominal rates per wall second instead of hundreds of times more (the
+        trajectory is unaffected: telemetry is output only). Paced runs are never capped: in
+        real time a catch-up after a stall must not drop samples, and at ``--speedup X`` the
+        rates scale with X as in PX4 SITL.
         """
         if now_s + 1e-9 < self._next_any:  # same tolerance as the scheduler's due check
             return

@@ -148,3 +148,23 @@ def test_servo_outputs_show_three_motors_and_the_tail(tele, vehicle):
     s = tele.servo_output()
     assert all(1000 <= v <= 2000 for v in (s.servo1_raw, s.servo2_raw, s.servo3_raw))
     assert 1000 <= s.servo4_raw <= 2000
+
+
+def test_unpaced_runs_cap_streams_per_wall_second(router, vehicle):
+    wall = [0.0]
+    t = TelemetryService(
+        router, vehicle, vehicle.store, CommandService(router), wall=lambda: wall[0]
+    )
+    for k in range(1000):  # 1 s of simulated time in no wall time at all
+        t.tick(k * 0.001)
+    assert len(router.sent("ATTITUDE")) == 1
+    router.clear()
+    for k in range(1000, 2000):  # the next simulated second while 1 s of wall time passes
+        wall[0] += 0.001
+        t.tick(k * 0.001)
+    assert len(router.sent("ATTITUDE")) == pytest.approx(50, abs=2)
+    vehicle.store.set("TEL_WALL_CAP", 0)
+    router.clear()
+    for k in range(2000, 3000):
+        t.tick(k * 0.001)
+    assert len(router.sent("ATTITUDE")) == pytest.approx(50, abs=1)  # simulated-time rates
