@@ -136,6 +136,7 @@ class MavClient:
         self._thread = threading.Thread(target=self._run, name="mavlink-reader", daemon=True)
         self._txn_lock = threading.Lock()  # one transaction of each kind at a time is enough
         self._streams_requested = False
+        self._bad_types: set[str] = set()
         self.offboard = OffboardStreamer(self)
 
     # ------------------------------------------------------------------------ lifecycle
@@ -167,8 +168,15 @@ class MavClient:
                 self._stop.wait(0.5)
                 continue
             error_logged = False
+            drained = 0
             while msg is not None:
-                self._dispatch(msg)
+                try:
+                    self._dispatch(msg)
+                except Exception as exc:  # one odd message must not stop the link
+                    self._report_bad_message(msg, exc)
+                drained += 1
+                if drained >= 500:
+                    break  # back to the top now and then, so our heartbeat keeps its 1 Hz
                 try:
                     msg = self.conn.recv_msg()  # drain what is already buffered, no select
                 except Exception:
@@ -184,6 +192,15 @@ class MavClient:
         if waiters and msg.get_srcSystem() == self.store.system_id:
             for w in waiters:
                 w.q.put(msg)
+
+    def _report_bad_message(self, msg: Any, exc: Exception) -> None:
+        """Log a message that could not be handled, once per message type."""
+        mtype = getattr(msg, "get_type", lambda: "?")()
+        if mtype not in self._bad_types:
+            self._bad_types.add(mtype)
+            self.store.log(
+                4, f"ignored a {mtype} the ground station could not read: {exc}", self.clock()
+            )
 
     def _maybe_request_streams(self, msg: Any) -> None:
         if msg.get_srcComponent() != 1 or msg.type == MAV_TYPE_GCS:

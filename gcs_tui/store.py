@@ -447,15 +447,22 @@ class TelemetryStore:
             self.version += 1
 
 
+def _deg(rad: Any) -> float | None:
+    v = _f(rad)
+    return None if v is None else math.degrees(v)
+
+
 def _attitude(store: TelemetryStore, msg: Any, now_s: float) -> None:
-    r, p, y = (math.degrees(msg.roll), math.degrees(msg.pitch), math.degrees(msg.yaw))
+    r, p, y = _deg(msg.roll), _deg(msg.pitch), _deg(msg.yaw)
+    if r is None or p is None or y is None:
+        return  # a NaN attitude is a broken sample, not a new state
     store._update(
         roll_deg=r,
         pitch_deg=p,
         yaw_deg=y,
-        rollspeed_dps=math.degrees(msg.rollspeed),
-        pitchspeed_dps=math.degrees(msg.pitchspeed),
-        yawspeed_dps=math.degrees(msg.yawspeed),
+        rollspeed_dps=_deg(msg.rollspeed),
+        pitchspeed_dps=_deg(msg.pitchspeed),
+        yawspeed_dps=_deg(msg.yawspeed),
     )
     store._series_add("roll", now_s, r)
     store._series_add("pitch", now_s, p)
@@ -494,11 +501,13 @@ def _vfr_hud(store: TelemetryStore, msg: Any, now_s: float) -> None:
 
 def _local_position(store: TelemetryStore, msg: Any, now_s: float) -> None:
     store._update(north_m=_f(msg.x), east_m=_f(msg.y))
-    if not store._have_vfr:
-        store._update(groundspeed_m_s=math.hypot(msg.vx, msg.vy))
-    if not store._have_global:  # a vehicle without GPS still reports its local altitude
-        store._update(alt_m=-msg.z, climb_m_s=-msg.vz)
-        store._series_add("alt", now_s, -msg.z)
+    vx, vy = _f(msg.vx), _f(msg.vy)
+    if not store._have_vfr and vx is not None and vy is not None:
+        store._update(groundspeed_m_s=math.hypot(vx, vy))
+    z, vz = _f(msg.z), _f(msg.vz)
+    if not store._have_global and z is not None:  # without GPS: the local altitude
+        store._update(alt_m=-z, climb_m_s=None if vz is None else -vz)
+        store._series_add("alt", now_s, -z)
 
 
 def _sys_status(store: TelemetryStore, msg: Any, now_s: float) -> None:

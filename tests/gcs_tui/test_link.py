@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+import socket
 import time
 from pathlib import Path
 
 import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from gcs_tui.connection import parse_connection
 from gcs_tui.link import MavClient, NoVehicleError, TransactionError, euler_deg_to_quaternion
@@ -163,3 +165,38 @@ def test_quaternion_helper_matches_the_decoder():
     q = euler_deg_to_quaternion(10.0, 20.0, -30.0)
     assert sum(c * c for c in q) == pytest.approx(1.0)
     assert quaternion_to_euler_deg(*q) == pytest.approx((10.0, 20.0, -30.0))
+
+
+def test_a_message_the_store_cannot_read_is_logged_and_the_link_keeps_running(pair, monkeypatch):
+    from gcs_tui import store as store_module
+    from tests.gcs_tui.flight_data import Radio
+
+    client, _ = pair
+
+    def broken(store, msg, now_s):
+        raise ValueError("field out of range")
+
+    monkeypatch.setitem(store_module._HANDLERS, "ATTITUDE", broken)
+    radio = Radio()
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    msg = mavlink2.MAVLink_attitude_message(0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0)
+    sock.sendto(radio.wire(msg), ("127.0.0.1", client.conn.port.getsockname()[1]))
+    sock.close()
+    logged = lambda: [ln.text for ln in client.store.messages_after(0) if "ATTITUDE" in ln.text]  # noqa: E731
+    assert wait_for(lambda: logged() != [])
+    assert "could not read: field out of range" in logged()[0]
+    before = client.store.type_counts().get("HEARTBEAT", 0)
+    assert wait_for(
+        lambda: client.store.type_counts().get("HEARTBEAT", 0) > before
+    )  # still reading
+
+
+def test_nan_attitude_is_ignored():
+    from tests.gcs_tui.flight_data import feed, heartbeat
+
+    store = TelemetryStore()
+    feed(
+        store, [(0.0, heartbeat()), (0.1, mavlink2.MAVLink_attitude_message(0, 0.1, 0, 0, 0, 0, 0))]
+    )
+    feed(store, [(0.2, mavlink2.MAVLink_attitude_message(0, math.nan, 0, 0, 0, 0, 0))])
+    assert store.view(0.2).roll_deg == pytest.approx(math.degrees(0.1))
