@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import subprocess
@@ -247,3 +248,29 @@ def test_serial_link_over_a_pty_pair(sitl_factory):
     finally:
         os.close(master)
         os.close(slave)
+
+
+def test_signed_link_accepts_only_signed_frames(sitl_factory, tmp_path):
+    key_file = tmp_path / "key.txt"
+    key_file.write_text("a long shared passphrase\n")
+    key = hashlib.sha256(b"a long shared passphrase").digest()
+    sitl = sitl_factory("--signing-key", str(key_file))
+    conn = mavutil.mavlink_connection(
+        f"udpin:127.0.0.1:{sitl.gcs_port}", source_system=255, source_component=190
+    )
+    conn.setup_signing(key, sign_outgoing=True)
+    hb = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=10)
+    assert hb is not None and hb.get_signed()  # the vehicle signs what it sends
+    assert command(conn, 400, 1, 0).result == M.MAV_RESULT_ACCEPTED
+    assert command(conn, 400, 0, 0).result == M.MAV_RESULT_ACCEPTED
+    # the same client without a key: frames are dropped, nothing happens
+    plain = mavutil.mavlink_connection(
+        f"udpout:127.0.0.1:{sitl.listen_port}", source_system=254, source_component=190
+    )
+    for _ in range(3):
+        plain.mav.command_long_send(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
+        time.sleep(0.2)
+    hb = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=3)
+    assert not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+    st = conn.recv_match(type="SYS_STATUS", blocking=True, timeout=3)
+    assert st.errors_comm >= 3
