@@ -29,6 +29,8 @@ from autopilot.mission_items import MissionItem, MissionStore
 from autopilot.nav_params import NAV_PARAM_DEFS
 
 _FOREVER = math.inf
+#: Items that need the vehicle in the air (a takeoff comes first when it is on the ground).
+_FLIGHT_ITEMS = frozenset({mi.NAV_WAYPOINT, mi.NAV_LOITER_TIME, mi.NAV_LOITER_UNLIM})
 
 
 class NavMode(StrEnum):
@@ -177,7 +179,7 @@ class Navigator:
             # Hold where the vehicle can stop; after a takeoff, hold the takeoff altitude.
             self._hold = (*here, state.altitude_m, yaw)
         if mode == NavMode.TAKEOFF:
-            self._plan = [self._takeoff_act(None, state)]
+            self._plan = self._takeoff_plan(None, state, landed)
         elif mode == NavMode.LAND:
             self._plan = [] if landed else [_Act("land")]
         elif mode == NavMode.RTL:
@@ -208,7 +210,7 @@ class Navigator:
     def takeoff(self, alt_m: float | None, state: NavState) -> None:
         """NAV_TAKEOFF command: climb to ``alt_m`` above home (None/NaN = MIS_TAKEOFF_ALT)."""
         self.mode = NavMode.TAKEOFF
-        self._plan = [self._takeoff_act(alt_m, state)]
+        self._plan = self._takeoff_plan(alt_m, state, False)
 
     def reposition(
         self,
@@ -287,6 +289,13 @@ class Navigator:
         return out
 
     # ------------------------------------------------------------------------------ plans
+    def _takeoff_plan(self, alt_m: float | None, state: NavState, landed: bool) -> list[_Act]:
+        """Climb to the takeoff altitude; nothing to do (hold) if already at or above it."""
+        act = self._takeoff_act(alt_m, state)
+        if not landed and state.altitude_m >= act.alt_m - self.params.alt_rad_m:
+            return []  # PX4: a takeoff in the air just holds; never descend to "take off"
+        return [act]
+
     def _takeoff_act(self, alt_m: float | None, state: NavState) -> _Act:
         alt = alt_m if alt_m is not None and math.isfinite(alt_m) else self.params.takeoff_alt_m
         alt = max(alt, 1.0)  # below a metre the landing gear would still touch: not a takeoff
@@ -476,13 +485,9 @@ class Navigator:
                     self.store.current = seq + 1
                 continue
             plan = self._item_plan(item, state, landed)
-            if (
-                seq == 0
-                and landed
-                and item.command != mi.NAV_TAKEOFF
-                and item.command != mi.NAV_LAND
-            ):
-                # PX4 takes off to MIS_TAKEOFF_ALT before a mission that starts on the ground.
+            if landed and item.command in _FLIGHT_ITEMS:
+                # PX4 takes off to MIS_TAKEOFF_ALT before flying to a point from the ground
+                # (a mission without a takeoff item, or resumed after a landing).
                 self._say(5, f"Mission: takeoff to {self.params.takeoff_alt_m:.1f} m first")
                 plan = [self._takeoff_act(None, state), *plan]
             self._plan = plan

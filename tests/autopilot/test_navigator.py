@@ -287,3 +287,12 @@ def test_posctl_holds_on_centred_sticks_and_flies_heading_relative_velocity():
     rig.run(1)
     assert rig.log[-1][4].target.climb_m_s == pytest.approx(2.0)
     assert rig.log[-1][4].target.north_m is not None
+
+
+def test_takeoff_in_the_air_above_the_altitude_just_holds():
+    rig = Rig(params=NavParams(takeoff_alt_m=5.0))
+    rig.v.h, rig.v.on_ground = 12.0, False
+    rig.mode(NavMode.TAKEOFF)
+    rig.run(2)
+    assert rig.nav.mode == NavMode.LOITER
+    assert min(h for _, _, _, h, _, _ in rig.log) == pytest.approx(12.0)  # never descended
