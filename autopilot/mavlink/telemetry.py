@@ -151,6 +151,7 @@ class TelemetryService:
             lambda cmd, peer: self._one_shot(M.MAVLINK_MSG_ID_HOME_POSITION, peer),
         )
         store.on_change("TEL_", lambda n, v: self._reschedule())
+        self._reschedule()
 
     # -- scheduling ----------------------------------------------------------------------------
     def add_stream(
@@ -183,6 +184,12 @@ class TelemetryService:
         return self._extra_defaults.get(msg_id, 0.0)
 
     def _reschedule(self) -> None:
+        """Rates changed: rebuild the list of active streams and look at them all now."""
+        self._active = []
+        for st in self.streams.values():
+            hz = self.rate_hz(st.msg_id)
+            if hz > 0.0:
+                self._active.append((st, 1.0 / hz))
         self._next_any = 0.0
 
     def tick(self, now_s: float) -> None:
@@ -205,11 +212,7 @@ class TelemetryService:
         next_any = math.inf
         next_wall = math.inf
         send = self.router.send
-        for s in self.streams.values():
-            hz = self.rate_hz(s.msg_id)
-            if hz <= 0.0:
-                continue
-            period = 1.0 / hz
+        for s, period in self._active:
             if now_s + 1e-9 >= s.next_due_s and (not cap or w >= s.next_wall_s):
                 for msg in self.builders[s.msg_id]():
                     send(msg)
