@@ -321,8 +321,11 @@ class ParamStore:
             return []
         try:
             raw = path.read_bytes()
+        except OSError as exc:
+            raise ParamsError(f"cannot read parameter file {path}: {exc.strerror}") from None
+        try:
             doc = tomllib.loads(raw.decode("utf-8"))
-        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
             raise ParamsError(f"parameter file {path} is corrupt: {exc}") from None
         table = doc.get("params", {})
         if not isinstance(table, dict):
