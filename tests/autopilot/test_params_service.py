@@ -91,3 +91,14 @@ def test_integer_typed_sets_are_read_bytewise_like_px4_and_mavsdk():
     assert decode_wire_value(bytewise_one, M.MAV_PARAM_TYPE_INT32) == 1.0
     assert decode_wire_value(1.0, M.MAV_PARAM_TYPE_INT32) == 1.0  # ArduPilot-style plain float
     assert decode_wire_value(2.5, M.MAV_PARAM_TYPE_REAL32) == 2.5
+
+
+def test_a_failed_save_is_reported_and_the_value_stays_in_force(router, peer, tmp_path):
+    store, svc = _svc(router)
+    blocker = tmp_path / "not-a-dir"
+    blocker.write_text("a file where the directory should be")
+    store.path = blocker / "params.toml"
+    svc.handle(client_msg(M.MAVLink_param_set_message(1, 1, b"SIM_WIND_E", 1.5, 9)), peer)
+    svc.tick(0.01)
+    assert svc.save_errors == 1 and store["SIM_WIND_E"] == 1.5
+    assert any("not saved" in t.text for t in router.sent("STATUSTEXT"))
