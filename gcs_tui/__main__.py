@@ -38,11 +38,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--history", type=float, default=120.0, metavar="S", help="plot history kept (s)"
     )
+    p.add_argument(
+        "--replay",
+        metavar="FILE.tlog",
+        help="play a telemetry log (trirotor-sitl --log, QGC, MAVProxy) instead of a live link",
+    )
+    p.add_argument(
+        "--speed", type=float, default=1.0, metavar="X", help="replay speed factor (default 1)"
+    )
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.replay and args.connection != DEFAULT_CONNECTION:
+        print("trirotor-gcs: give either a connection or --replay, not both", file=sys.stderr)
+        return 2
     try:
         spec = parse_connection(args.connection)
     except ConnectionStringError as exc:
@@ -60,6 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     from gcs_tui.store import TelemetryStore
 
     store = TelemetryStore(history_s=args.history, link_timeout_s=args.link_timeout)
+    if args.replay:
+        return _replay(args, store)
     client = None
     error = ""
     try:
@@ -74,6 +87,33 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if client is not None:
             client.close()
+    return 0
+
+
+def _replay(args: argparse.Namespace, store) -> int:
+    from gcs_tui.app import GcsApp
+    from gcs_tui.replay import ReplayError, open_replay
+
+    try:
+        replay = open_replay(args.replay, store, args.speed)
+    except ReplayError as exc:
+        print(f"trirotor-gcs: {exc}", file=sys.stderr)
+        return 2
+    from pathlib import Path
+
+    label = f"replay {Path(args.replay).name} x{args.speed:g}"
+    app = GcsApp(
+        store,
+        None,
+        label,
+        clock=replay.clock,
+        offline_reason="replaying a log: there is no vehicle to command",
+    )
+    replay.start()
+    try:
+        app.run()
+    finally:
+        replay.stop()
     return 0
 
 

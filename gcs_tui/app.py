@@ -82,12 +82,14 @@ class GcsApp(App):
         clock: Callable[[], float] = time.monotonic,
         redraw_hz: float = REDRAW_HZ,
         t_ref: float | None = None,
+        offline_reason: str = "no link",
     ) -> None:
         super().__init__()
         self.store = store
         self.client = client
         self.connection_label = connection_label
         self.link_error = link_error
+        self.offline_reason = offline_reason  # why actions are refused when client is None
         self.clock = clock
         self.redraw_hz = redraw_hz
         self.t_ref = clock() if t_ref is None else t_ref  # log times are shown relative to this
@@ -171,7 +173,7 @@ class GcsApp(App):
 
     def _need_client(self) -> MavClient | None:
         if self.client is None:
-            self.notify(self.link_error or "no link", severity="error")
+            self.notify(self.link_error or self.offline_reason, severity="error")
         return self.client
 
     # ------------------------------------------------------------------------------ actions

@@ -142,6 +142,7 @@ def flight(duration_s: float = 20.0, att_hz: float = 50.0) -> list[tuple[float, 
         (9.0, mavlink2.MAVLink_statustext_message(3, b"F-Hybrid: adaptation clipped at 50 %"))
     )
     out.append((12.0, mavlink2.MAVLink_command_ack_message(176, 0)))
+    out = [p for p in out if p[0] <= duration_s]
     out.sort(key=lambda p: p[0])
     return out
 

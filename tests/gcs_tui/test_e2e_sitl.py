@@ -247,3 +247,23 @@ def test_trirotor_gcs_in_tmux_shows_the_vehicle(sitl_factory):  # noqa: F811
         assert alive.returncode != 0, "trirotor-gcs did not quit on q"
     finally:
         subprocess.run(["tmux", "-L", server, "kill-server"], capture_output=True)
+
+
+def test_the_emulators_tlog_replays(sitl_factory, tmp_path):  # noqa: F811
+    from gcs_tui.replay import TlogReplay, read_tlog
+
+    logdir = tmp_path / "logs"
+    sitl = sitl_factory("--log", str(logdir))
+    time.sleep(3.0)  # let it record a few seconds
+    sitl.stop()
+    (log,) = logdir.glob("*.tlog")
+    messages = read_tlog(log)
+    kinds = {m.get_type() for _, m in messages}
+    assert {"HEARTBEAT", "ATTITUDE", "DEBUG_VECT", "GLOBAL_POSITION_INT"} <= kinds
+    store = TelemetryStore()
+    replay = TlogReplay(messages, store, speed=200.0)
+    replay.start()
+    assert replay.done.wait(10.0)
+    v = store.view(replay.clock())
+    assert (v.system_id, v.autopilot, v.mode) == (1, 12, "STABILIZED")
+    assert v.internals["G.phi.x"] == pytest.approx(0.667, abs=0.01)  # fuzzy G_R at rest
