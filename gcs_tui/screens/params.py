@@ -53,6 +53,8 @@ class ParamsScreen(GcsScreen):
         self._shown: dict[str, float] = {}
         self._filter = ""
         self._requested = False
+        self._counts = ""
+        self._status = "Enter edits the selected parameter; / filters; s saves, o loads a file"
 
     def on_mount(self) -> None:
         t = self.query_one(DataTable)
@@ -66,7 +68,12 @@ class ParamsScreen(GcsScreen):
         self._requested = False
 
     def status(self, text: str, style: str = "") -> None:
-        self.query_one("#pstatus", Static).update(f"[{style}]{text}[/]" if style else text)
+        """Show the outcome of the last action under the table (kept until the next one)."""
+        self._status = f"[{style}]{text}[/]" if style else text
+        self._show_status()
+
+    def _show_status(self) -> None:
+        self.query_one("#pstatus", Static).update(f"[$text-muted]{self._counts}[/]\n{self._status}")
 
     # ------------------------------------------------------------------------------ drawing
     def redraw(self, v: VehicleView, now_s: float) -> None:
@@ -80,12 +87,14 @@ class ParamsScreen(GcsScreen):
             self._rebuild(t, wanted)
         else:
             for n, e in wanted.items():
-                if not same_value(self._shown[n], e.value) or self._shown[n] != e.value:
+                if self._shown[n] != e.value:
                     t.update_cell(n, "value", _fmt(e.value))
                     self._shown[n] = e.value
         got = f"{v.params_received}/{v.param_count}" if v.param_count is not None else "—"
-        sub = f"{len(wanted)} shown, {got} received"
-        t.border_subtitle = sub
+        counts = f"{len(wanted)} shown, {got} received from the vehicle"
+        if counts != self._counts:
+            self._counts = counts
+            self._show_status()
 
     def _rebuild(self, t: DataTable, wanted: dict) -> None:
         cursor_key = None
