@@ -129,10 +129,20 @@ class GcsApp(App):
             else:
                 self.log_line(2, "LINK LOST: no heartbeat from the vehicle")
             self._was_connected = v.connected
+        self._guard_offboard(screen)
         tick = getattr(screen, "tick", None)
         if tick is not None:
             tick(v, now)
             self.redraws += 1
+
+    def _guard_offboard(self, screen: object) -> None:
+        """Offboard setpoints stream only while the offboard screen is the one shown (a dialog
+        over it counts as shown)."""
+        if self.client is None or not self.client.offboard.running:
+            return
+        if self.current_mode != "offboard":
+            self.client.offboard.stop("left the offboard screen")
+            self.log_line(5, "offboard streaming stopped: left the offboard screen")
 
     # ------------------------------------------------------------------------------ helpers
     def log_line(self, severity: int, text: str) -> None:

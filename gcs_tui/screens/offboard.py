@@ -12,6 +12,7 @@ from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Horizontal, Vertical
+from textual.screen import ModalScreen
 from textual.widgets import Footer, Static
 
 from gcs_tui.link import NoVehicleError
@@ -98,9 +99,17 @@ class OffboardScreen(GcsScreen):
         return None if c is None else c.offboard
 
     def on_screen_suspend(self) -> None:
+        # A dialog over this screen (typing a setpoint, the mode menu, help) is not leaving
+        # it; any other screen is. The app also stops the stream whenever another screen is
+        # shown, whatever path led there (GcsApp.tick).
+        if isinstance(self.app.screen, ModalScreen):
+            return
+        self.stop_stream("left the offboard screen")
+
+    def stop_stream(self, reason: str) -> None:
         if self.streamer is not None and self.streamer.running:
-            self.streamer.stop("left the offboard screen")
-            self.gcs.log_line(5, "offboard streaming stopped: left the offboard screen")
+            self.streamer.stop(reason)
+            self.gcs.log_line(5, f"offboard streaming stopped: {reason}")
 
     def _init_target(self) -> None:
         """Start from the current attitude (yaw) and the vehicle's hover thrust if it has one."""

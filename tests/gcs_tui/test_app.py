@@ -320,3 +320,28 @@ async def test_parameter_filter_narrows_the_table(live):
         assert table.get_row_at(0)[0] == "MPC_THR_HOVER"
         await pilot.press("escape")
         assert app.screen.focused is table
+
+
+@pytest.mark.asyncio
+async def test_a_dialog_over_the_offboard_screen_keeps_streaming_but_leaving_from_it_stops(live):
+    app, _ = live
+    async with app.run_test(size=SIZE) as pilot:
+        assert await until(pilot, lambda: app.store.view(app.clock()).connected)
+        await pilot.press("5")
+        await pilot.press("space")
+        streamer = app.client.offboard
+        assert await until(pilot, lambda: streamer.running)
+        await pilot.press("e")  # type a setpoint: a dialog, not leaving the screen
+        await pilot.pause(0.1)
+        prompt = app.screen
+        assert isinstance(prompt, PromptScreen) and streamer.running
+        prompt.query_one(Input).value = "4 -2 90 0.55"
+        await pilot.press("enter")
+        await pilot.pause(0.2)
+        assert streamer.running and streamer.target() == (4.0, -2.0, 90.0, 0.55)
+        await pilot.press("question_mark")  # help over the offboard screen...
+        await pilot.pause(0.1)
+        assert streamer.running
+        await app.switch_mode("dashboard")  # ...and a switch away while it is open: must stop
+        assert await until(pilot, lambda: not streamer.running, 2.0)
+        assert streamer.stop_reason == "left the offboard screen"
