@@ -6,6 +6,7 @@ once, so the vehicle's offboard timeout (0.5 s) drops it into its safe mode.
 
 from __future__ import annotations
 
+import time
 from typing import ClassVar
 
 from rich.text import Text
@@ -15,7 +16,7 @@ from textual.containers import Horizontal, Vertical
 from textual.screen import ModalScreen
 from textual.widgets import Footer, Static
 
-from gcs_tui.link import NoVehicleError
+from gcs_tui.link import NoVehicleError, TransactionError
 from gcs_tui.screens.base import GcsScreen, LinkBanner
 from gcs_tui.screens.modals import PromptScreen
 from gcs_tui.store import VehicleView
@@ -25,6 +26,7 @@ ROLL_STEP_DEG = 1.0
 YAW_STEP_DEG = 5.0
 THRUST_STEP = 0.02
 HOVER_THRUST_PARAMS = ("MPC_THR_HOVER", "HOVER_THRUST", "MOT_THST_HOVER")
+OFFBOARD_LEAD_S = 0.5  # setpoints streamed before OFFBOARD is requested
 
 
 def parse_setpoint(text: str) -> tuple[float, float, float, float]:
@@ -196,8 +198,19 @@ class OffboardScreen(GcsScreen):
         return True
 
     def action_offboard(self) -> None:
-        if self.streamer is not None and (self.streamer.running or self._start()):
-            self.gcs.action_set_mode_named("OFFBOARD")
+        """Stream, then ask for OFFBOARD once the vehicle has had setpoints for a while (PX4
+        accepts OFFBOARD only while setpoints arrive; 0.5 s is 10 of them)."""
+        client, s = self.gcs.client, self.streamer
+        if client is None or s is None or not (s.running or self._start()):
+            return
+
+        def work() -> None:
+            time.sleep(max(0.0, OFFBOARD_LEAD_S - s.running_for_s()))
+            if not s.running:
+                raise TransactionError(f"mode OFFBOARD not requested: {s.stop_reason}")
+            client.set_mode("OFFBOARD")
+
+        self.gcs.run_txn("mode OFFBOARD", work)
 
     def redraw(self, v: VehicleView, now_s: float) -> None:
         s = self.streamer

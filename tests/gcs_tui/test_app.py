@@ -345,3 +345,24 @@ async def test_a_dialog_over_the_offboard_screen_keeps_streaming_but_leaving_fro
         await app.switch_mode("dashboard")  # ...and a switch away while it is open: must stop
         assert await until(pilot, lambda: not streamer.running, 2.0)
         assert streamer.stop_reason == "left the offboard screen"
+
+
+@pytest.mark.asyncio
+async def test_offboard_mode_is_requested_only_after_setpoints_have_streamed(live):
+    app, vehicle = live
+    async with app.run_test(size=SIZE) as pilot:
+        assert await until(pilot, lambda: app.store.view(app.clock()).connected)
+        await pilot.press("5")
+        await pilot.press("o")
+
+        def mode_cmds():
+            return [m for m in vehicle.of_type("COMMAND_LONG") if m.command == 176]
+
+        assert await until(pilot, lambda: mode_cmds() != [])
+        assert mode_cmds()[0].param2 == 6.0  # PX4 main mode OFFBOARD
+        received = vehicle.received
+        first_mode = next(
+            i for i, m in enumerate(received) if m.get_type() == "COMMAND_LONG" and m.command == 176
+        )
+        before = [m for m in received[:first_mode] if m.get_type() == "SET_ATTITUDE_TARGET"]
+        assert len(before) >= 5  # setpoints streamed (0.5 s at 20 Hz) before the mode request
