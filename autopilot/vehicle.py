@@ -142,6 +142,7 @@ class Vehicle:
         self._alt_sp: float | None = None
         self._yaw_sp = 0.0
         self._last_prearm: list[str] = []
+        self._position_valid = True
         self.ts_s = float(ts_s)
         self._install_param_hooks()
         self.rebuild_controller()
@@ -185,13 +186,17 @@ class Vehicle:
 
         s.add_validator("CTL_", only_disarmed)
         s.on_change("CTL_", lambda n, v: self._controller_param_changed(n))
-        s.on_change("SIM_", lambda n, v: self._apply_sim_params())
+        s.on_change("SIM_", self._sim_param_changed)
 
     def _controller_param_changed(self, name: str) -> None:
         if name == "CTL_RATE_HZ":
             return  # the runtime changes the schedule, then redesigns (or defers to restart)
         if self.rebuild_controller():
             self.notify(INFO, f"{self.controller_name} controller redesigned ({name})")
+
+    def _sim_param_changed(self, name: str, value: float) -> None:
+        self._apply_sim_params()
+        self.notify(NOTICE, f"simulation: {name} = {value:g}")
 
     def _apply_sim_params(self) -> None:
         s, sim = self.store, self.sim
@@ -348,6 +353,12 @@ class Vehicle:
                 and t_s - self._armed_at >= s["COM_DISARM_PRFLT"]
             ):
                 self._disarm("auto-disarmed: no takeoff after arming")
+        if est.position_valid != self._position_valid:
+            self._position_valid = est.position_valid
+            if est.position_valid:
+                self.notify(INFO, "GPS position regained")
+            else:
+                self.notify(WARNING, "GPS position lost: horizontal estimate dead-reckons")
         if self.mode.name == "OFFBOARD" and self.armed:
             o = self.offboard
             if o is None or t_s - o.time_s > s["COM_OF_LOSS_T"]:

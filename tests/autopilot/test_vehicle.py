@@ -207,3 +207,17 @@ def test_estimator_with_sensor_noise_stays_within_the_noise_budget():
     assert np.mean(errs_alt) < 0.5
     tr = v.sim.truth()
     assert abs(tr.altitude_m - 5.0) < 1.0 and max(abs(a) for a in tr.euler_rad[:2]) < 0.05
+
+
+def test_fault_injection_and_gps_loss_are_announced(vehicle):
+    run(vehicle, 0.2)
+    vehicle.store.set("SIM_MOT1_EFF", 0.5)
+    vehicle.store.set("SIM_GPS_FAIL", 1)
+    run(vehicle, 1.5)
+    texts = [t for _, t in vehicle.events]
+    assert "simulation: SIM_MOT1_EFF = 0.5" in texts
+    assert any("GPS position lost" in t for t in texts)
+    assert not vehicle.est.position_valid
+    vehicle.store.set("SIM_GPS_FAIL", 0)
+    run(vehicle, 0.2)
+    assert vehicle.est.position_valid and "GPS position regained" in [t for _, t in vehicle.events]
