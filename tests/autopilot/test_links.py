@@ -106,7 +106,9 @@ def test_out_link_to_a_port_nobody_listens_on_never_raises():
     r = Router([link], sysid=1)
     for _ in range(20):
         r.send(M.MAVLink_heartbeat_message(15, 12, 0, 0, 3, 3))
-        r.poll(0.0)  # ICMP port-unreachable comes back as ECONNREFUSED: swallowed
+        assert r.poll(0.0) == 0  # ICMP port-unreachable comes back as ECONNREFUSED: swallowed
+    assert r.stats.tx_frames == 20
+    assert link.tx_errors < 20  # refusals are counted, the link keeps sending
     r.close()
 
 
