@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import math
 import os
 import subprocess
 import sys
@@ -107,12 +106,6 @@ def test_command_acks_and_no_repeated_side_effects(sitl):
     hb = _heartbeat(conn)
     assert hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
     assert mavutil.interpret_px4_mode(hb.base_mode, hb.custom_mode) == "ALTCTL"
-    texts = []
-    deadline = time.monotonic() + 1.0
-    while time.monotonic() < deadline:
-        m = conn.recv_match(type="STATUSTEXT", blocking=True, timeout=0.2)
-        if m is not None:
-            texts.append(m.text)
     assert command(conn, 31000).result == M.MAV_RESULT_UNSUPPORTED
     assert command(conn, 400, NAN).result == M.MAV_RESULT_DENIED
     assert command(conn, M.MAV_CMD_DO_SET_MODE, 1, 77, 0).result == M.MAV_RESULT_DENIED
@@ -205,18 +198,27 @@ def test_tlog_records_both_directions_for_mavlogdump(sitl_factory, tmp_path):
     sitl = sitl_factory("--log", str(logdir))
     conn = gcs_connection(sitl)
     command(conn, 400, 1, 0)
+    command(conn, 400, 1, 0, confirmation=1)  # a client retry: acknowledged, not re-executed
     command(conn, 400, 0, 0)
     conn.close()
     assert sitl.stop() == 0
     (tlog,) = logdir.glob("*.tlog")
     dump = os.path.join(os.path.dirname(sys.executable), "mavlogdump.py")
     out = subprocess.run(
-        [sys.executable, dump, "--types", "COMMAND_LONG,COMMAND_ACK,HEARTBEAT", str(tlog)],
+        [
+            sys.executable,
+            dump,
+            "--types",
+            "COMMAND_LONG,COMMAND_ACK,HEARTBEAT,STATUSTEXT",
+            str(tlog),
+        ],
         capture_output=True,
         text=True,
         timeout=60,
     ).stdout
-    assert out.count("COMMAND_LONG") == 2 and out.count("COMMAND_ACK") >= 2
+    assert out.count("COMMAND_LONG") == 3 and out.count("COMMAND_ACK") == 3
+    assert out.count("text : armed,") == 1  # the retry had no second side effect
+    assert out.count("text : disarmed,") == 1
     assert "HEARTBEAT" in out and "type : 15" in out.replace("'type': 15", "type : 15")
 
 
@@ -244,7 +246,6 @@ def test_serial_link_over_a_pty_pair(sitl_factory):
                 sent = True
         assert {"HEARTBEAT", "ATTITUDE", "SYS_STATUS"} <= seen
         assert acks and acks[0].command == 400 and acks[0].result == M.MAV_RESULT_ACCEPTED
-        assert math.isfinite(len(seen))
     finally:
         os.close(master)
         os.close(slave)
