@@ -171,3 +171,24 @@ def test_a_service_that_raises_is_contained_and_counted():
     link.inbox = [(Encoder(255).encode(M.MAVLink_ping_message(1, 1, 0, 0)), ("a", 1))] * 2
     r.poll(0.0)
     assert r.stats.handler_errors == 2 and "Broken failed on PING" in errors[0]
+
+
+def test_a_flood_is_read_in_bounded_slices():
+    probe = _client()
+    port = probe.getsockname()[1]
+    probe.close()
+    link = UdpListenLink("127.0.0.1", port)
+    link.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
+    flood = _client()
+    frame = Encoder(201).encode(M.MAVLink_ping_message(1, 1, 0, 0))
+    try:
+        for _ in range(600):
+            flood.sendto(frame, ("127.0.0.1", port))
+        time.sleep(0.05)
+        sizes = []
+        while (n := len(link.recv())) > 0:
+            sizes.append(n)
+        assert max(sizes) <= 256 and sum(sizes) == 600  # several polls, nothing lost
+    finally:
+        flood.close()
+        link.close()
