@@ -15,12 +15,17 @@ PITCH_RANGE_DEG = 25.0  # half the screen height spans this much pitch
 def render_horizon(
     roll_deg: float | None, pitch_deg: float | None, width: int, height: int,
     roll_sp_deg: float | None = None, pitch_sp_deg: float | None = None,
+    yaw_deg: float | None = None,
 ) -> list[list[Run]]:  # fmt: skip
     """``height`` lines of a horizon for roll/pitch in degrees (FRD: roll right positive).
 
     Rolling right tilts the horizon counter-clockwise on screen; pitching up moves it down.
-    A magenta ``◆`` marks where the setpoint attitude puts the aircraft's nose.
+    A magenta ``◆`` marks where the setpoint attitude puts the aircraft's nose. With
+    ``yaw_deg`` the last line is a heading tape.
     """
+    if yaw_deg is not None and height >= 6:
+        sky = render_horizon(roll_deg, pitch_deg, width, height - 1, roll_sp_deg, pitch_sp_deg)
+        return [*sky, heading_tape(yaw_deg, width)]
     if roll_deg is None or pitch_deg is None or width < 5 or height < 3:
         return [[(" " * max(width, 0), "on grey15")] for _ in range(max(height, 0))]
     phi = math.radians(roll_deg)
@@ -89,10 +94,42 @@ def _ladder_cells(width: int, height: int, elevation) -> dict[tuple[int, int], s
         for col in range(width):
             if abs(col - (width - 1) / 2) > half:
                 continue
-            e_top, e_bot = elevation(col, 2 * row), elevation(col, 2 * row + 1)
+            # the cell spans pixel rows 2*row and 2*row+1: from its top edge to its bottom edge
+            e_top, e_bot = elevation(col, 2 * row - 0.5), elevation(col, 2 * row + 1.5)
             for rung in (-20.0, -10.0, 10.0, 20.0):
-                if min(e_top, e_bot) - 2.5 <= rung <= max(e_top, e_bot) + 2.5 and (
-                    (e_top - rung) * (e_bot - rung) <= 0
-                ):
+                if e_bot < rung <= e_top:  # the rung passes through this cell
                     marks[(row, col)] = "─"
     return marks
+
+
+TAPE_DEG_PER_CELL = 3.0
+_CARDINAL = {0: "N", 90: "E", 180: "S", 270: "W"}
+
+
+def heading_tape(yaw_deg: float | None, width: int) -> list[Run]:
+    """One line of compass tape centred on ``yaw_deg`` (degrees, 0 = north, clockwise):
+    a tick every 10 degrees, a label every 30, the current heading in yellow in the middle."""
+    if yaw_deg is None or width < 9:
+        return [(" " * max(width, 0), "on grey11")]
+    cells = [" "] * width
+    cx = (width - 1) // 2
+    for c in range(width):
+        h0 = yaw_deg + (c - cx - 0.5) * TAPE_DEG_PER_CELL
+        h1 = h0 + TAPE_DEG_PER_CELL
+        tick = math.floor(h1 / 10.0) * 10.0
+        if h0 < tick <= h1 or (tick == h0):
+            cells[c] = "·" if int(tick) % 30 else "|"
+    for c in range(width):  # labels centred on the 30-degree ticks
+        if cells[c] != "|":
+            continue
+        h = round((yaw_deg + (c - cx) * TAPE_DEG_PER_CELL) / 30.0) * 30 % 360
+        label = _CARDINAL.get(h, f"{h:03d}")
+        start = c - len(label) // 2
+        if start >= 0 and start + len(label) <= width:
+            cells[start : start + len(label)] = list(label)
+    hdg = f"{yaw_deg % 360:03.0f}"
+    runs: list[Run] = [("".join(cells[: cx - 2]), "grey70 on grey11")]
+    runs.append((f"[{hdg}]"[: width - len(runs[0][0])], "bold yellow on grey11"))
+    used = sum(len(t) for t, _ in runs)
+    runs.append(("".join(cells[used:]), "grey70 on grey11"))
+    return runs

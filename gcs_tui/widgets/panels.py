@@ -206,17 +206,17 @@ class HorizonView(LinesWidget):
     def __init__(self, **kw) -> None:
         super().__init__(**kw)
         self.border_title = "Horizon"
-        self._att: tuple[float | None, ...] = (None, None, None, None)
+        self._att: tuple[float | None, ...] = (None, None, None, None, None)
 
     def show(self, v: VehicleView) -> None:
-        att = (v.roll_deg, v.pitch_deg, v.roll_sp_deg, v.pitch_sp_deg)
+        att = (v.roll_deg, v.pitch_deg, v.roll_sp_deg, v.pitch_sp_deg, v.yaw_deg)
         if att != self._att:
             self._att = att
             self.invalidate()
 
     def build(self, width: int, height: int) -> list:
-        roll, pitch, rsp, psp = self._att
-        return render_horizon(roll, pitch, width, height, rsp, psp)
+        roll, pitch, rsp, psp, yaw = self._att
+        return render_horizon(roll, pitch, width, height, rsp, psp, yaw)
 
 
 class PlotView(LinesWidget):

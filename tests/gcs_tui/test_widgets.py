@@ -87,3 +87,20 @@ def test_pitch_up_moves_the_horizon_down():
 def test_no_attitude_draws_a_blank_box():
     lines = render_horizon(None, None, 10, 3)
     assert [plain(line) for line in lines] == [" " * 10] * 3
+
+
+def test_heading_tape_centres_the_heading_and_places_cardinals_clockwise():
+    from gcs_tui.widgets.horizon import heading_tape
+
+    line = plain(heading_tape(60.0, 41))
+    assert len(line) == 41 and line[18:23] == "[060]"
+    e = line.index("E")  # east is 30 degrees clockwise: to the right, 10 cells at 3 deg a cell
+    assert e == 20 + 10
+    assert "030" in line[:18]  # 30 degrees to the left
+    assert plain(heading_tape(None, 12)) == " " * 12
+
+
+def test_horizon_with_heading_keeps_its_height():
+    lines = render_horizon(5.0, 2.0, 30, 10, yaw_deg=45.0)
+    assert len(lines) == 10 and all(len(plain(line)) == 30 for line in lines)
+    assert "[045]" in plain(lines[-1])
