@@ -221,3 +221,21 @@ def test_fault_injection_and_gps_loss_are_announced(vehicle):
     vehicle.store.set("SIM_GPS_FAIL", 0)
     run(vehicle, 0.2)
     assert vehicle.est.position_valid and "GPS position regained" in [t for _, t in vehicle.events]
+
+
+@pytest.mark.parametrize("preset", ["paper", "realistic"])
+@pytest.mark.parametrize("controller", [0, 1])
+def test_every_preset_and_controller_takes_off_and_hovers_level(preset, controller):
+    from autopilot.geo import DEFAULT_HOME, Home
+    from autopilot.parameters import ParamStore
+    from autopilot.vehicle import Vehicle
+    from simulator import Simulation, load_params
+
+    store = ParamStore()
+    store.set("CTL_TYPE", controller)
+    v = Vehicle(Simulation(load_params(preset), seed=0, noise=False), store, Home(*DEFAULT_HOME))
+    hover_at_3m(v)
+    tr = v.sim.truth()
+    assert v.armed and v.landed_state == IN_AIR
+    assert tr.altitude_m == pytest.approx(5.0, abs=0.2)  # 2.5 s at 2 m/s after the lead limit
+    assert max(abs(math.degrees(a)) for a in tr.euler_rad) < 0.5
