@@ -48,6 +48,7 @@ def test_same_seed_same_trajectory_at_every_speed():
     assert np.array_equal(a, c)
     d = _fly("max", seed=4)
     assert not np.array_equal(a, d)  # the seed matters (noise and turbulence are on)
+    assert np.array_equal(_fly("1", seconds=0.6), _fly("max", seconds=0.6))  # real time too
 
 
 def test_startup_errors_are_clear(tmp_path):
