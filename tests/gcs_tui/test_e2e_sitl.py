@@ -213,8 +213,10 @@ async def test_send_first_connection_reaches_the_vehicle(sitl_factory):  # noqa:
         assert view(app).autopilot == 12 and view(app).mav_type == 15
 
 
-@pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is needed to read the screen")
 def test_trirotor_gcs_in_tmux_shows_the_vehicle(sitl_factory):  # noqa: F811
+    assert shutil.which("tmux"), (
+        "tmux reads the screen as a person sees it (scripts/test installs it)"
+    )
     sitl = sitl_factory()
     server = f"gcs-test-{uuid.uuid4().hex[:8]}"
     exe = Path(REPO) / ".venv" / "bin" / "trirotor-gcs"
