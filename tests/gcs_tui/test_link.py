@@ -200,3 +200,34 @@ def test_nan_attitude_is_ignored():
     )
     feed(store, [(0.2, mavlink2.MAVLink_attitude_message(0, math.nan, 0, 0, 0, 0, 0))])
     assert store.view(0.2).roll_deg == pytest.approx(math.degrees(0.1))
+
+
+def test_serial_link_over_a_pty_pair():
+    """A pseudo-terminal stands in for a USB telemetry radio: same pyserial path."""
+    import os
+    import pty
+    import select
+
+    from tests.gcs_tui.flight_data import Radio, heartbeat
+
+    master, slave = pty.openpty()
+    store = TelemetryStore()
+    client = MavClient(parse_connection(f"{os.ttyname(slave)}:115200"), store)
+    client.start()
+    try:
+        radio = Radio()
+        os.write(master, radio.wire(heartbeat()))
+        assert wait_for(lambda: store.view(time.monotonic()).connected)
+        assert store.view(time.monotonic()).mode == "POSCTL"
+        parser = mavlink2.MAVLink(None)
+        got: list = []
+        deadline = time.monotonic() + 5.0
+        while not any(m.get_type() == "HEARTBEAT" for m in got) and time.monotonic() < deadline:
+            if select.select([master], [], [], 0.2)[0]:
+                got += parser.parse_buffer(os.read(master, 1024)) or []
+        hb = next(m for m in got if m.get_type() == "HEARTBEAT")
+        assert hb.type == 6 and hb.get_srcSystem() == 255  # our GCS heartbeat went out
+    finally:
+        client.close()
+        os.close(master)
+        os.close(slave)
