@@ -194,7 +194,7 @@ class AttitudePanel(Static):
             t.append(f"{label:<8}", style="grey62")
             t.append(f"{a:>10}", style="bold" if i else "grey62")
             t.append(f"{b:>11}", style="magenta" if i and b not in ("vs", "pos") else "grey62")
-            t.append(f"{c:>13}\n" if c != pos else f"  {c}\n", style="grey62")
+            t.append(f"  {c}\n" if label == "gs" else f"{c:>13}\n", style="grey62")
         self.update(t, layout=False)
 
 
