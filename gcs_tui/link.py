@@ -550,6 +550,26 @@ class MavClient:
                 self._drop(w)
             raise TransactionError("mission clear: no MISSION_ACK from the vehicle")
 
+    def set_mission_current(self, seq: int, timeout_s: float = 1.5, retries: int = 3) -> None:
+        """MISSION_SET_CURRENT, confirmed by the vehicle's MISSION_CURRENT showing ``seq``."""
+        if seq < 0:
+            raise TransactionError("mission item numbers start at 0")
+        sysid, compid = self.target()
+        w = self._waiter("MISSION_CURRENT")
+        try:
+            for _ in range(retries):
+                self.send("mission_set_current_send", sysid, compid, seq)
+                deadline = time.monotonic() + timeout_s
+                while (left := deadline - time.monotonic()) > 0:
+                    cur = w.get(left)
+                    if cur is None:
+                        break
+                    if cur.seq == seq:
+                        return
+        finally:
+            self._drop(w)
+        raise TransactionError(f"the vehicle did not make item {seq} current")
+
     # ---------------------------------------------------------------------------- offboard
     def send_attitude_target(self, roll: float, pitch: float, yaw: float, thrust: float) -> None:
         """One SET_ATTITUDE_TARGET: attitude (degrees, Euler ZYX) and thrust 0..1."""

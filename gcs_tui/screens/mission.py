@@ -40,6 +40,7 @@ class MissionScreen(GcsScreen):
         Binding("u", "upload", "upload file"),
         Binding("c", "clear", "clear"),
         Binding("s", "start", "start mission"),
+        Binding("g", "goto", "go to item"),
     ]
     DEFAULT_CSS = """
     MissionScreen #mstatus { height: 4; padding: 0 1; border: round $primary; }
@@ -181,6 +182,31 @@ class MissionScreen(GcsScreen):
     def cleared(self) -> None:
         self.show_items([])
         self.note("mission cleared", "green")
+
+    def action_goto(self) -> None:
+        """Make an item current (MISSION_SET_CURRENT): the vehicle flies there next."""
+        client = self.gcs.client
+        if client is None or not self.items:
+            self.note("download or upload a mission first" if client else "no link", "red")
+            return
+        n = len(self.items)
+
+        def check(text: str) -> str:
+            if not text.strip().isdigit() or not 0 <= int(text) < n:
+                return f"enter an item number 0..{n - 1}"
+            return ""
+
+        def done(text: str | None) -> None:
+            if text is not None:
+                seq = int(text)
+                self.gcs.run_txn(
+                    f"go to item {seq}",
+                    lambda: client.set_mission_current(seq),
+                    lambda _: self.note(f"item {seq} is now current", "green"),
+                    on_error=lambda e: self.note(str(e), "red"),
+                )
+
+        self.app.push_screen(PromptScreen(f"Make item current (0..{n - 1})", "0", check), done)
 
     def action_start(self) -> None:
         self.gcs.action_set_mode_named("AUTO.MISSION")

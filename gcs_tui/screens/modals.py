@@ -135,7 +135,8 @@ echoed value is shown, and a refusal when it did not change), `R` reload all,
 
 ## Mission (4)
 `d` download from the vehicle, `u` upload a QGroundControl `.plan` or WPL file, `c` clear
-the vehicle's mission, `s` start it (AUTO.MISSION). `▶` marks the current item, `✓` reached ones.
+the vehicle's mission, `s` start it (AUTO.MISSION), `g` make an item current. `▶` marks the
+current item, `✓` the reached ones.
 
 ## Offboard (5)
 `←/→` roll −/+1°, `↑/↓` pitch +/−1° (nose up/down), `[`/`]` yaw −/+5°, `+`/`-` thrust,

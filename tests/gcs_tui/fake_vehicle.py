@@ -31,6 +31,7 @@ class FakeVehicle:
         self.landed_state = 1  # EXTENDED_SYS_STATE: on ground
         self.send_home = True  # HOME_POSITION with the heartbeat (else only GLOBAL_POSITION_INT)
         self.mission: list = []
+        self.current = 0
         self.received: list = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -114,6 +115,10 @@ class FakeVehicle:
                 255, 190, it.seq, it.frame, it.command, it.current, it.autocontinue,
                 it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z, 0,
             )  # fmt: skip
+        elif t == "MISSION_SET_CURRENT":
+            if 0 <= m.seq < len(self.mission):
+                self.current = m.seq
+            self.mav.mission_current_send(self.current)
         elif t == "MISSION_CLEAR_ALL":
             self.mission = []
             self.mav.mission_ack_send(255, 190, 0, 0)

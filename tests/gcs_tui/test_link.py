@@ -123,6 +123,10 @@ def test_mission_upload_download_and_clear(pair):
     assert vehicle.mission[1].x == 473978320 and vehicle.mission[0].current == 1
     back = client.download_mission()
     assert [(i.command, i.x, i.y, i.z) for i in back] == [(i.command, i.x, i.y, i.z) for i in items]
+    client.set_mission_current(2)
+    assert vehicle.current == 2
+    with pytest.raises(TransactionError, match="did not make item 9 current"):
+        client.set_mission_current(9, timeout_s=0.1)
     client.clear_mission()
     assert vehicle.mission == [] and client.download_mission() == []
     with pytest.raises(TransactionError, match="empty"):
