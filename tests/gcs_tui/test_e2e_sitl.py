@@ -155,6 +155,12 @@ async def test_mission_upload_from_a_plan_file(sitl_factory):  # noqa: F811
             await pilot.press("enter")
             table = app.screen.query_one(DataTable)
             assert await until(pilot, lambda: table.row_count == 4, 10.0)
+            await pilot.press("g")  # make item 2 current
+            await pilot.pause(0.2)
+            app.screen.query_one(Input).value = "2"
+            await pilot.press("enter")
+            assert await until(pilot, lambda: view(app).mission_seq == 2, 5.0)
+            assert await until(pilot, lambda: table.get_cell("2", "state") == "▶", 2.0)
         drain(conn)
         conn.mav.mission_request_list_send(1, 1, 0)
         count = conn.recv_match(type="MISSION_COUNT", blocking=True, timeout=3)
