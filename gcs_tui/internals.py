@@ -33,6 +33,7 @@ class PlotGroup:
     key: tuple
     title: str
     members: tuple[tuple[str, str], ...]
+    adaptive: bool = False  # adapted coefficients: show the change from their first value
 
 
 def _known(vector: str) -> tuple[str, str] | None:
@@ -58,7 +59,8 @@ def plot_groups(names: list[str]) -> list[PlotGroup]:
             key = (0, CHANNEL_ORDER.index(ch), KIND_ORDER.index(kind))
             if kind == "E":  # the vehicle reports errors in SI units: rad, or m for altitude
                 title += " [m]" if ch == "h" else " [rad]"
-            out.append(PlotGroup(key, f"{CHANNELS[ch]}: {title}", mem))
+            adaptive = kind in ("S", "RT", "A")
+            out.append(PlotGroup(key, f"{CHANNELS[ch]}: {title}", mem, adaptive))
         else:
             mem = tuple((m, m[len(g) :].lstrip("_./:") or m) for m in members)
             out.append(PlotGroup((1, g), g, mem))

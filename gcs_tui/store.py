@@ -211,6 +211,7 @@ class TelemetryStore:
         self._series: dict[str, RingSeries] = {}
         self._internals: dict[str, RingSeries] = {}
         self._internals_latest: dict[str, float] = {}
+        self._internals_first: dict[str, float] = {}  # the first value heard of each
         self._log: deque[LogLine] = deque(maxlen=1000)
         self._log_seq = 0
         self._params: dict[str, ParamEntry] = {}
@@ -364,6 +365,7 @@ class TelemetryStore:
             s = self._internals[name] = RingSeries(self._cap)
         s.append(now_s, value)
         self._internals_latest[name] = value
+        self._internals_first.setdefault(name, value)
 
     # ----------------------------------------------------------------------------- reading
     @property
@@ -414,6 +416,11 @@ class TelemetryStore:
         """Messages received so far, by message type (valid frames only)."""
         with self._lock:
             return dict(self._type_counts)
+
+    def internals_first(self) -> dict[str, float]:
+        """The first value received of every internals series (the adaptation's start)."""
+        with self._lock:
+            return dict(self._internals_first)
 
     def internal_names(self) -> list[str]:
         with self._lock:

@@ -35,6 +35,8 @@ class InternalsSummary(Static):
         if v.internals == self._last:
             return
         self._last = v.internals
+        arst = any(name.startswith("A.") for name in v.internals)
+        self.border_title = "ARST internals (2)" if arst else "F-Hybrid internals (2)"
         if not v.internals:
             self.update(
                 Text("the vehicle sends no\nNAMED_VALUE_FLOAT yet", style="grey50"), layout=False

@@ -75,7 +75,10 @@ class InternalsScreen(GcsScreen):
             if plot is None or tuple(plot.series) != grp.members:
                 if plot is not None:
                     plot.remove()
-                plot = PlotView(grp.title, list(grp.members), "", 0.01, WINDOWS_S[self._window_i])
+                ref = store.internals_first() if grp.adaptive else None
+                plot = PlotView(
+                    grp.title, list(grp.members), "", 0.01, WINDOWS_S[self._window_i], ref
+                )
                 self._plots[grp.title] = plot
                 box.mount(plot)
                 if self._empty.parent is not None:

@@ -231,9 +231,13 @@ class PlotView(LinesWidget):
         unit: str = "",
         min_span: float = 1.0,
         window_s: float = 20.0,
+        reference: dict[str, float] | None = None,
         **kw,
     ) -> None:
         super().__init__(**kw)
+        # with reference values (e.g. the first ones the vehicle sent), the legend also shows
+        # each series' change from them in percent: how far an adaptive law has moved
+        self.reference = reference
         self.title = title
         self.series = list(series)  # (store key, label)
         self.unit = unit
@@ -251,6 +255,9 @@ class PlotView(LinesWidget):
         for i, (key, label) in enumerate(self.series):
             d = data.get(key)
             last = "—" if d is None or len(d[1]) == 0 else _legend_value(d[1][-1])
+            ref = None if self.reference is None else self.reference.get(key)
+            if ref and d is not None and len(d[1]):
+                last += f" ({(d[1][-1] - ref) / abs(ref) * 100.0:+.1f}%)"
             color = SERIES_COLORS[i % len(SERIES_COLORS)]
             legend.append(f"[{color}]━ {label} {last}[/]")
         subtitle = "  ".join(legend) + f"  [#808080]{self.unit}, {self.window_s:.0f} s[/]"

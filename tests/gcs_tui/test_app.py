@@ -366,3 +366,19 @@ async def test_offboard_mode_is_requested_only_after_setpoints_have_streamed(liv
         )
         before = [m for m in received[:first_mode] if m.get_type() == "SET_ATTITUDE_TARGET"]
         assert len(before) >= 5  # setpoints streamed (0.5 s at 20 Hz) before the mode request
+
+
+@pytest.mark.asyncio
+async def test_internals_legends_show_how_far_adaptation_moved():
+    from tests.gcs_tui.flight_data import feed, fhybrid_vectors, heartbeat
+
+    store = TelemetryStore()
+    feed(store, [(0.0, heartbeat()), *fhybrid_vectors(0.0, {"phi": 0.0})])
+    feed(store, [(1.0, heartbeat()), *fhybrid_vectors(1.0, {"phi": 5.0})])  # s0 4.355 -> 4.455
+    app = GcsApp(store, None, "recorded", clock=lambda: 1.0, t_ref=0.0)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("2")
+        await pilot.pause(0.3)
+        plots = {p.title: p for p in app.screen.query("PlotView")}
+        assert "s0 +4.455 (+2.3%)" in str(plots["roll: RST S"].border_subtitle)
+        assert "%" not in str(plots["roll: fuzzy gains"].border_subtitle)

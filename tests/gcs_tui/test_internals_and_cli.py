@@ -27,6 +27,7 @@ def test_fhybrid_debug_vectors_get_titles_labels_and_channel_order():
     assert groups[0].members == (("G.phi.x", "G_R"), ("G.phi.y", "G_S"), ("G.phi.z", "G_T"))
     assert groups[-1].title == "altitude: RST R, T"
     assert len(groups) == 16
+    assert [g.adaptive for g in groups[:4]] == [False, False, True, True]  # S, RT: show drift
 
 
 def test_unknown_names_fall_back_to_prefix_groups_after_known_ones():
