@@ -245,7 +245,7 @@ class PlotView(LinesWidget):
         self.window_s = window_s
         self._data: dict = {}
         self._now = 0.0
-        self.border_title = title
+        self.border_title = title.replace("[", "\\[")  # titles are markup: "[rad]" is text
 
     def feed(self, data: dict, now_s: float) -> None:
         """Store windows for this plot's series (from TelemetryStore.window) at ``now_s``."""
