@@ -177,13 +177,13 @@ class GcsApp(App):
     def _txn_failed(self, label: str, exc: Exception, on_error: Callable | None) -> None:
         text = str(exc) if str(exc).lower().startswith(label.lower()) else f"{label}: {exc}"
         self.log_line(3, text)
-        self.notify(text, severity="error", timeout=6)
+        self.notify(text, severity="error", timeout=6, markup=False)
         if on_error is not None:
             on_error(exc)
 
     def _need_client(self) -> MavClient | None:
         if self.client is None:
-            self.notify(self.link_error or self.offline_reason, severity="error")
+            self.notify(self.link_error or self.offline_reason, severity="error", markup=False)
         return self.client
 
     # ------------------------------------------------------------------------------ actions

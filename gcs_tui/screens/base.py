@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from rich.text import Text
 from textual.css.query import NoMatches
 from textual.screen import Screen
 from textual.widgets import Static
@@ -35,7 +36,7 @@ class LinkBanner(Static):
         else:
             self.set_classes("")
             return
-        self.update(text)
+        self.update(Text(text))  # not markup: OS errors read "[Errno 98] …"
         self.set_classes("shown waiting" if waiting else "shown")
 
 

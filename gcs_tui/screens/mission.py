@@ -7,6 +7,7 @@ from typing import ClassVar
 
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
+from textual.markup import escape
 from textual.widgets import DataTable, Footer, Static
 
 from gcs_tui.missions import MissionFileError, MissionItem, load_mission_file
@@ -88,6 +89,7 @@ class MissionScreen(GcsScreen):
         )
 
     def note(self, text: str, style: str = "") -> None:
+        text = escape(text)  # file names and OS errors may hold "[" ("[Errno 13] …")
         self._note = f"[{style}]{text}[/]" if style else text
 
     def show_items(self, items: list[MissionItem]) -> None:

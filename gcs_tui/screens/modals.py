@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import ClassVar
 
+from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Vertical
@@ -40,7 +41,7 @@ class ConfirmScreen(ModalScreen[bool]):
 
     def compose(self) -> ComposeResult:
         with Vertical(id="dialog"):
-            yield Label(self.question)
+            yield Label(Text(self.question))
             with Vertical(id="buttons"):
                 yield Button(f"{self.yes_label} (y)", variant="error", id="yes")
                 yield Button("Cancel (n)", id="no")
@@ -68,7 +69,7 @@ class PromptScreen(ModalScreen[str | None]):
 
     def compose(self) -> ComposeResult:
         with Vertical(id="dialog"):
-            yield Label(self.question)
+            yield Label(Text(self.question))
             yield Input(value=self.value, id="answer")
             yield Static("", classes="error", id="error")
             yield Label("[$text-muted]Enter to accept, Escape to cancel[/]")
@@ -77,7 +78,7 @@ class PromptScreen(ModalScreen[str | None]):
         text = event.value
         problem = self.check(text) if self.check else ""
         if problem:
-            self.query_one("#error", Static).update(problem)
+            self.query_one("#error", Static).update(Text(problem, style="red"))
             return
         self.dismiss(text)
 

@@ -7,6 +7,7 @@ from typing import ClassVar
 
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
+from textual.markup import escape
 from textual.widgets import DataTable, Footer, Input, Static
 
 from gcs_tui.link import ParamSetResult
@@ -69,6 +70,7 @@ class ParamsScreen(GcsScreen):
 
     def status(self, text: str, style: str = "") -> None:
         """Show the outcome of the last action under the table (kept until the next one)."""
+        text = escape(text)  # file names and OS errors may hold "[" ("[Errno 13] …")
         self._status = f"[{style}]{text}[/]" if style else text
         self._show_status()
 

@@ -269,7 +269,7 @@ async def test_a_link_that_failed_to_open_is_shown_in_the_ui():
         TelemetryStore(),
         None,
         "udpin:0.0.0.0:14550",
-        link_error="UDP port 0.0.0.0:14550 is already in use",
+        link_error="UDP port 0.0.0.0:14550 is already in use [Errno 98]",  # brackets: not markup
     )
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause(0.2)
@@ -382,3 +382,17 @@ async def test_internals_legends_show_how_far_adaptation_moved():
         plots = {p.title: p for p in app.screen.query("PlotView")}
         assert "s0 +4.455 (+2.3%)" in str(plots["roll: RST S"].border_subtitle)
         assert "%" not in str(plots["roll: fuzzy gains"].border_subtitle)
+
+
+@pytest.mark.asyncio
+async def test_file_errors_with_brackets_are_shown_verbatim(live, tmp_path):
+    app, _ = live
+    odd = tmp_path / "[draft] plan.plan"
+    odd.write_text("{broken")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("4")
+        await pilot.pause(0.2)
+        app.screen.upload_file(odd)
+        await pilot.pause(0.2)
+        shown = str(app.screen.query_one("#mstatus", Static).render())
+        assert "[draft] plan.plan: not valid JSON" in shown
