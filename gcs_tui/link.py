@@ -21,9 +21,13 @@ from typing import Any
 
 from gcs_tui import commands as cmd
 from gcs_tui.connection import ConnectionSpec, open_link
+from gcs_tui.errors import NoVehicleError, TransactionError
 from gcs_tui.missions import MissionItem
 from gcs_tui.modes import encode_mode
+from gcs_tui.offboard import OffboardStreamer, euler_deg_to_quaternion
 from gcs_tui.params import same_value
+
+__all__ = ["MavClient", "NoVehicleError", "ParamSetResult", "TransactionError"]
 from gcs_tui.store import MAV_RESULT, TelemetryStore
 
 MAV_TYPE_GCS = 6
@@ -34,7 +38,6 @@ MAV_MISSION_TYPE_MISSION = 0
 MAV_MISSION_ACCEPTED = 0
 MAV_PARAM_TYPE_REAL32 = 9
 ATTITUDE_TARGET_IGNORE_RATES = 0x07  # ignore body roll/pitch/yaw rates: attitude + thrust
-OFFBOARD_RATE_HZ = 20.0
 HOME_POSITION_ID = 242
 
 MISSION_RESULTS = {
@@ -57,14 +60,6 @@ MISSION_RESULTS = {
 }
 
 
-class TransactionError(RuntimeError):
-    """A command, parameter or mission exchange that failed; the message says how."""
-
-
-class NoVehicleError(TransactionError):
-    """No vehicle heartbeat has been received yet (or the link is lost)."""
-
-
 @dataclass(frozen=True)
 class ParamSetResult:
     """Outcome of PARAM_SET: the value the vehicle echoed and whether it took ours."""
@@ -73,25 +68,6 @@ class ParamSetResult:
     requested: float
     echoed: float
     accepted: bool
-
-
-def euler_deg_to_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
-    """Scalar-first quaternion (w, x, y, z) from Euler ZYX angles in degrees (FRD/NED)."""
-    r, p, y = (math.radians(a) / 2.0 for a in (roll, pitch, yaw))
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(r),
-        math.sin(r),
-        math.cos(p),
-        math.sin(p),
-        math.cos(y),
-        math.sin(y),
-    )
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
 
 
 class _Waiter:
@@ -137,7 +113,7 @@ class MavClient:
         self._txn_lock = threading.Lock()  # one transaction of each kind at a time is enough
         self._streams_requested = False
         self._bad_types: set[str] = set()
-        self.offboard = OffboardStreamer(self)
+        self.offboard = OffboardStreamer(self)  # gcs_tui.offboard
 
     # ------------------------------------------------------------------------ lifecycle
     def start(self) -> None:
@@ -610,77 +586,3 @@ def _item_from_msg(m: Any) -> MissionItem:
         m.current,
         m.autocontinue,
     )
-
-
-class OffboardStreamer:
-    """Streams SET_ATTITUDE_TARGET at 20 Hz from its own thread while running.
-
-    It stops by itself the moment the link is lost (no heartbeat within the timeout), so a
-    vehicle never keeps receiving stale setpoints from a ground station it cannot hear.
-    """
-
-    def __init__(self, client: MavClient, rate_hz: float = OFFBOARD_RATE_HZ) -> None:
-        self.client = client
-        self.period_s = 1.0 / rate_hz
-        self._lock = threading.Lock()
-        self._target = (0.0, 0.0, 0.0, 0.5)  # roll, pitch, yaw [deg], thrust 0..1
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-        self.sent = 0
-        self.stop_reason = ""
-        self._started_at = 0.0
-
-    @property
-    def running(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
-
-    def running_for_s(self) -> float:
-        """Seconds since streaming started (0 when not running)."""
-        return time.monotonic() - self._started_at if self.running else 0.0
-
-    def set_target(self, roll: float, pitch: float, yaw: float, thrust: float) -> None:
-        vals = (roll, pitch, yaw, thrust)
-        if not all(math.isfinite(v) for v in vals):
-            raise ValueError("attitude setpoint must be finite numbers")
-        if not (abs(roll) <= 45 and abs(pitch) <= 45 and 0.0 <= thrust <= 1.0):
-            raise ValueError("roll/pitch within +-45 deg, thrust within 0..1")
-        with self._lock:
-            self._target = (roll, pitch, ((yaw + 180.0) % 360.0) - 180.0, thrust)
-
-    def target(self) -> tuple[float, float, float, float]:
-        with self._lock:
-            return self._target
-
-    def start(self) -> None:
-        if self.running:
-            return
-        self.client.target()  # NoVehicleError now rather than a silent thread
-        self._stop.clear()
-        self.stop_reason = ""
-        self._started_at = time.monotonic()
-        self._thread = threading.Thread(target=self._run, name="offboard-20hz", daemon=True)
-        self._thread.start()
-
-    def stop(self, reason: str = "stopped") -> None:
-        self._stop.set()
-        t = self._thread
-        if t is not None and t.is_alive() and t is not threading.current_thread():
-            t.join(timeout=1.0)
-        self._thread = None
-        if not self.stop_reason:
-            self.stop_reason = reason
-
-    def _run(self) -> None:
-        next_t = time.monotonic()
-        while not self._stop.is_set():
-            try:
-                self.client.send_attitude_target(*self.target())
-            except NoVehicleError as exc:
-                self.stop_reason = str(exc)
-                return
-            except OSError as exc:
-                self.stop_reason = f"send failed: {exc}"
-                return
-            self.sent += 1
-            next_t += self.period_s
-            self._stop.wait(max(0.0, next_t - time.monotonic()))

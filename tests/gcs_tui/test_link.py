@@ -11,8 +11,9 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from gcs_tui.connection import parse_connection
-from gcs_tui.link import MavClient, NoVehicleError, TransactionError, euler_deg_to_quaternion
+from gcs_tui.link import MavClient, NoVehicleError, TransactionError
 from gcs_tui.missions import load_mission_file
+from gcs_tui.offboard import euler_deg_to_quaternion
 from gcs_tui.store import TelemetryStore, quaternion_to_euler_deg
 from tests.gcs_tui.conftest import free_port
 from tests.gcs_tui.fake_vehicle import FakeVehicle
