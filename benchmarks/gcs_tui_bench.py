@@ -10,7 +10,7 @@
    ATTITUDE rate, redraws/s and the event loop's lag (a 100 Hz timer measures how late it
    fires: what a key press would wait).
 4. live: the same against the real emulator, with ATTITUDE and ATTITUDE_TARGET asked for at
-   250 Hz (it streams at most at its 100 Hz control rate).
+   250 Hz (MAV_CMD_SET_MESSAGE_INTERVAL); the ATTITUDE rate printed is what arrived.
 """
 
 from __future__ import annotations
