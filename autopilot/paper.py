@@ -159,6 +159,18 @@ class Run:
     wall_s: float
 
 
+def _rotation(q) -> np.ndarray:
+    """Rotation matrix body -> NED of a scalar-first unit quaternion."""
+    w, x, y, z = (float(c) for c in q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
 def simulate(sc: Scenario, controller: str, progress: Callable[[float], None] | None = None) -> Run:
     """Run one scenario with one controller on the nonlinear simulator."""
     from autopilot.estimator import Estimator
@@ -201,9 +213,17 @@ def simulate(sc: Scenario, controller: str, progress: Callable[[float], None] | 
         )
 
     if est is not None:
-        # align on the first sample, then run the filter for a second at rest-in-hover would
-        # disturb the scenario; one update aligns attitude and position exactly enough.
-        est.update(sim.sensors(), RECORD_DT_S)
+        # The scenarios start in flight (tilted, at hover thrust, moving), where the ground
+        # alignment would take the thrust axis for "down" (roll -3.6 instead of 2.5 deg on the
+        # paper state). A vehicle flying at t = 0 has had its estimator running before: start
+        # it converged, at the true attitude, position, velocity and acceleration, with the
+        # gyro bias its integrator would have learnt (the sensor model's; 0 without noise).
+        # What it cannot know stays unknown: the accelerometer and baro biases, the noise.
+        tr = sim.truth()
+        r_nb = _rotation(tr.quaternion_wxyz)
+        acc = r_nb @ tr.specific_force_body_m_s2 + np.array([0.0, 0.0, plant.gravity_m_s2])
+        bias = plant.sensors.gyro_bias_rad_s if sc.sensor_noise else (0.0, 0.0, 0.0)
+        est.initialise(tr.quaternion_wxyz, tr.position_ned_m, tr.velocity_ned_m_s, acc, bias)
 
     n_ctrl = round(sc.duration_s / sc.ts_s)
     rec_dt = min(RECORD_DT_S, sc.ts_s)

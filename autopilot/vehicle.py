@@ -215,7 +215,9 @@ class Vehicle:
         if self.store.values["SIM_GPS_FAIL"]:
             sens = _without_gps(sens)
         self.sensors = sens
-        est = self.estimator.update(sens, self.ts_s)
+        # disarmed on the ground the estimator converges fast (bias learnt before take-off)
+        at_rest = not self.armed and self.landed_state == ON_GROUND
+        est = self.estimator.update(sens, self.ts_s, at_rest)
         self.est = est
         fc = self.fc
         if self.armed and fc is not None:
