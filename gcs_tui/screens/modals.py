@@ -8,7 +8,7 @@ from typing import ClassVar
 from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
-from textual.containers import Vertical
+from textual.containers import Vertical, VerticalScroll
 from textual.screen import ModalScreen
 from textual.widgets import Button, Input, Label, Markdown, OptionList, Static
 from textual.widgets.option_list import Option
@@ -17,7 +17,7 @@ MODAL_CSS = """
 ConfirmScreen, PromptScreen, ModeScreen, HelpScreen { align: center middle; }
 #dialog { width: 64; height: auto; max-height: 90%; border: thick $warning; background: $surface;
           padding: 1 2; }
-#dialog.help { width: 90; border: thick $primary; }
+#dialog.help { width: 90; height: 90%; border: thick $primary; }
 #dialog Label { width: 100%; margin-bottom: 1; }
 #dialog .error { color: $error; height: auto; }
 #dialog Horizontal { height: auto; }
@@ -121,13 +121,9 @@ Screens: `1` dashboard · `2` F-Hybrid internals · `3` parameters · `4` missio
 `5` offboard. `Esc` closes a dialog; the mouse works too.
 
 ## Flight actions (any screen)
-| key | action | key | action |
-|---|---|---|---|
-| `a` | arm | `D` | disarm (asks first when in the air; then forces) |
-| `m` | flight mode menu | `t` | take off to an altitude |
-| `l` | land | `r` | return to launch |
-| `h` | hold (loiter) | `?` | this help |
-| `q` | quit (asks when armed) | `Ctrl-C` | quit at once |
+- `a` arm · `D` disarm (asks first in the air, then forces) · `m` flight-mode menu
+- `t` take off to an altitude · `l` land · `r` return to launch · `h` hold (loiter)
+- `?` this help (↑/↓ scroll) · `q` quit (asks while armed) · `Ctrl-C` quit at once
 
 ## Parameters (3)
 `/` filter, `Enter` edit the selected parameter (checked before sending; the vehicle's
@@ -155,7 +151,7 @@ class HelpScreen(ModalScreen[None]):
     DEFAULT_CSS = MODAL_CSS
 
     def compose(self) -> ComposeResult:
-        with Vertical(id="dialog", classes="help"):
+        with VerticalScroll(id="dialog", classes="help"):
             yield Markdown(HELP)
 
     def action_close(self) -> None:
