@@ -15,17 +15,22 @@ What the controller sees is this estimate, never the simulator's truth.
   magnetic disturbance cannot tilt the estimate).
 - Start: aligned from the first sample as at rest (accelerometer = gravity, tilt-compensated
   magnetometer heading), which is right on the ground; a run that starts in flight uses
-  :meth:`Estimator.initialise` instead.
+  :meth:`Estimator.initialise` instead. While the caller says the vehicle is at rest
+  (disarmed on the ground), tilt and heading converge ``GROUND_GAIN`` times faster and the
+  gyro bias is the gyro's own average.
 - Position/velocity (NED): the accelerometer rotated to NED plus gravity predicts; GPS corrects
   north/east position and velocity, the barometer corrects down position, GPS vertical velocity
   corrects the down velocity. Without GPS (``gps_fix < 3``) the horizontal estimate dead-reckons
   and is flagged invalid after ``GPS_TIMEOUT_S``.
 
-Accuracy (measured by tests/autopilot/test_vehicle.py, realistic preset, 100 Hz):
+Accuracy (realistic preset, 100 Hz; tests/autopilot/test_vehicle.py, test_estimator.py and
+benchmarks/bench_estimator.py):
 - noise-free sensors, a +-15 deg rolling, yawing climb: roll/pitch within 0.3 deg of the
-  truth, height within 5 cm, climb rate within 5 cm/s;
-- ``SIM_NOISE = 1`` (seed 7), 10 s hover: roll/pitch rms 0.28 deg, yaw rms 0.6 deg, height
-  0.19 m mean (the 0.2 m baro bias), horizontal position 4 cm mean (GPS 0.3 m noise filtered).
+  truth, height within 5 cm, climb rate within 5 cm/s; a 10 deg OFFBOARD roll step: within
+  0.10 deg; a 20 m goto: pitch within 0.30 deg while braking;
+- ``SIM_NOISE = 1`` (seed 7), 10 s hover: roll/pitch/yaw rms 0.20 / 0.17 / 0.44 deg armed
+  0.2 s after start (0.12 / 0.07 / 0.22 deg armed after 2 s at rest), height 0.19 m mean (the
+  0.2 m baro bias), horizontal position 4 cm mean (GPS 0.3 m noise filtered).
 
 The kernel :func:`estimator_step` is pure (state in, new state out) and compiled with numba;
 :class:`Estimator` is the thin stateful wrapper the vehicle uses.
@@ -345,7 +350,10 @@ class Estimator:
         }
         arr: dict[str, np.ndarray] = {}
         for name, (v, n) in vals.items():
-            x = np.asarray(v, dtype=np.float64).reshape(-1)
+            try:
+                x = np.asarray(v, dtype=np.float64).reshape(-1)
+            except (TypeError, ValueError):
+                x = np.empty(0)
             if x.shape != (n,) or not np.all(np.isfinite(x)):
                 raise ValueError(f"{name}: expected {n} finite values, got {v!r}")
             arr[name] = x

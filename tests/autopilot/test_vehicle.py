@@ -239,3 +239,24 @@ def test_every_preset_and_controller_takes_off_and_hovers_level(preset, controll
     assert v.armed and v.landed_state == IN_AIR
     assert tr.altitude_m == pytest.approx(5.0, abs=0.2)  # 2.5 s at 2 m/s after the lead limit
     assert max(abs(math.degrees(a)) for a in tr.euler_rad) < 0.5
+
+
+def test_disarmed_on_the_ground_the_estimator_learns_the_gyro_bias_then_stops_when_armed():
+    from autopilot.estimator import BG
+    from autopilot.geo import DEFAULT_HOME, Home
+    from autopilot.parameters import ParamStore
+    from autopilot.vehicle import Vehicle
+    from simulator import Simulation, load_params
+
+    store = ParamStore()
+    store.set("SIM_NOISE", 1)
+    p = load_params("realistic")
+    v = Vehicle(Simulation(p, seed=7, noise=True), store, Home(*DEFAULT_HOME))
+    run(v, 3.0)
+    true_bias = np.asarray(p.sensors.gyro_bias_rad_s)
+    est_bias = v.estimator.state[BG : BG + 3].copy()
+    # gyro noise 3 mrad/s averaged over ~1 s: within 0.6 mrad/s of the 1-1.5 mrad/s bias
+    assert np.all(np.abs(est_bias - true_bias) < 6e-4)
+    assert v.arm().ok
+    run(v, 0.2)  # armed: the ground averaging stops (Mahony's slow integral only)
+    assert np.all(np.abs(v.estimator.state[BG : BG + 3] - est_bias) < 2e-4)
