@@ -6,7 +6,8 @@ Prints, for the realistic preset at 100 Hz (noise-free and ``SIM_NOISE = 1`` see
   take-off and hover in ALTCTL: time to 90 %, 2 % settling, overshoot of the true roll, and
   the largest / final truth-vs-estimate roll error;
 * the same step with the vehicle's estimate replaced by the exact state (the estimator out of
-  the loop) and with a freshly reset controller: which part of the path is slow;
+  the loop) and with a freshly reset controller: which part of the path is slow; each step
+  also prints F-Hybrid's roll DC gain T(1)/S(1) as adapted before the step (1 by design);
 * a 20 m goto (AUTO.LOITER reposition at MPC_XY_CRUISE): largest pitch error, mean pitch error
   over the 3 s after braking, and the time from 1 m short of the target to within 0.1 m;
 * a 10 s hover with noise: roll/pitch error rms.
@@ -103,6 +104,12 @@ def roll_step(
         v.fc.reset(
             Measurement(tr.euler_rad, tr.omega_body_rad_s, tr.altitude_m, -tr.velocity_ned_m_s[2])
         )
+    # F-Hybrid's roll loop DC gain T(1)/S(1) as adapted so far (1 at the design: the plant is
+    # a double integrator, A(1) = 0): below 1 the step first stops short, then the MIT rule
+    # raises T and the roll creeps in
+    th = v.fc.controller.parameters()[0]
+    a0 = float(np.sum(v.fc.controller.design.channels[0].A0))
+    dc_gain = (th[5] + th[6]) * a0 / float(np.sum(th[2:5]))
     target = math.radians(10.0)
     thr = v.store["MPC_THR_HOVER"] if thrust else None
     rows = []
@@ -124,6 +131,7 @@ def roll_step(
     out = np.nonzero(np.abs(tru - 10.0) > 0.2)[0]
     settle = float(t[out[-1] + 1]) if len(out) and out[-1] + 1 < len(t) else math.nan
     return {
+        "roll_dc_gain": dc_gain,
         "t90_s": float(t[np.argmax(tru >= 9.0)]),
         "settle2pct_s": settle,
         "overshoot_deg": max(0.0, float(tru.max() - 10.0)),
