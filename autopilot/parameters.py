@@ -13,6 +13,7 @@ resets the vehicle to defaults.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import struct
@@ -390,19 +391,16 @@ def atomic_write(path: Path, data: bytes) -> None:
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
-        try:
+        with contextlib.suppress(OSError):
             os.unlink(tmp)
-        except OSError:
-            pass
         raise
-    try:
+    # Some filesystems cannot fsync a directory; the replace itself is still atomic.
+    with contextlib.suppress(OSError):
         dfd = os.open(directory, os.O_RDONLY)
         try:
             os.fsync(dfd)
         finally:
             os.close(dfd)
-    except OSError:
-        pass  # some filesystems cannot fsync a directory; the replace itself is still atomic
 
 
 def param_table_markdown(defs: Iterable[ParamDef] = DEFAULT_DEFS) -> str:

@@ -10,6 +10,7 @@ with SHA-256 (what MAVProxy's ``signing setup PASSPHRASE`` does).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 from collections.abc import Callable
 from pathlib import Path
@@ -21,7 +22,7 @@ EPOCH_2015_S = 1420070400  # MAVLink signing timestamps count 10 us ticks since 
 
 
 class SigningError(ValueError):
-    pass
+    """A signing key that cannot be read or used (the message says which file and why)."""
 
 
 def load_key(path: Path) -> bytes:
@@ -36,10 +37,8 @@ def load_key(path: Path) -> bytes:
     if not text:
         raise SigningError(f"signing key file {path} is empty")
     if len(text) == 64:
-        try:
+        with contextlib.suppress(ValueError):  # 64 characters that are not hex: a passphrase
             return bytes.fromhex(text)
-        except ValueError:
-            pass
     return hashlib.sha256(text.encode("utf-8")).digest()
 
 

@@ -31,7 +31,7 @@ class FakeLink:
         return []
 
     def close(self) -> None:
-        pass
+        """Nothing to release: the fake link holds no socket."""
 
 
 class RecordingRouter(Router):

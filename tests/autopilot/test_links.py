@@ -31,7 +31,7 @@ class Echo:
         return False
 
     def tick(self, now_s):
-        pass
+        """Nothing to do on time for this test service."""
 
 
 def _client(port=0):
@@ -161,7 +161,7 @@ def test_a_service_that_raises_is_contained_and_counted():
             raise RuntimeError("bug")
 
         def tick(self, now_s):
-            pass
+            """Nothing to do on time."""
 
     link = FakeLink()
     r = Router([link], sysid=1)

@@ -37,7 +37,7 @@ class Sink:
         return True
 
     def tick(self, now_s):
-        pass
+        """Nothing to do on time for this test service."""
 
 
 def _router():
