@@ -9,7 +9,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
+from simulator import kernel
+from simulator import layout as L
 from simulator.params import SensorParams
 
 # ISA troposphere: p = P0 (1 - L h / T0)^(g M / (R L))
@@ -45,6 +48,42 @@ class SensorSample:
     gps_satellites: int
 
 
+_new_object = object.__new__
+
+NOISE_BLOCK = 64
+"""Samples of noise drawn from the Generator at once (64 x 16 normals). A Generator's
+``standard_normal`` fills its output in order, so one draw of (64, 16) gives exactly the
+numbers 64 draws of 16 would: the readings do not change, the per-sample draw cost does."""
+
+
+@njit(cache=True, error_model="numpy")
+def sense_kernel(x, u, p, y, need_outputs, mag_ned, bias, std, noise, noise_on, v):
+    """One sample of the 16 sensor channels into ``v`` from the kernel state ``x``, inputs
+    ``u`` and params ``p`` (layout.X_*, U_*, P_*). ``y`` holds the kernel outputs; they are
+    recomputed first if ``need_outputs``. ``noise``: 16 standard normals, used if
+    ``noise_on``. Same arithmetic, in the same order, as :meth:`SensorModel.sample`."""
+    if need_outputs:
+        kernel.outputs(x, u, p, y)
+    v[0] = x[L.X_P]
+    v[1] = x[L.X_Q]
+    v[2] = x[L.X_R]
+    v[3] = y[L.Y_FSB_X]
+    v[4] = y[L.Y_FSB_Y]
+    v[5] = y[L.Y_FSB_Z]
+    # np.dot, like numpy's matmul, is BLAS gemv: the same rounding as SensorModel.sample
+    v[6:9] = np.dot(y[L.Y_R00 : L.Y_R00 + 9].reshape(3, 3).T, mag_ned)
+    v[9] = -x[L.X_PD]
+    v[10] = x[L.X_PN]
+    v[11] = x[L.X_PE]
+    v[12] = x[L.X_PD]
+    v[13] = x[L.X_VN]
+    v[14] = x[L.X_VE]
+    v[15] = x[L.X_VD]
+    if noise_on:
+        for i in range(16):
+            v[i] = v[i] + (bias[i] + std[i] * noise[i])
+
+
 class SensorModel:
     """All sensors of one vehicle: biases and noise levels from SensorParams, precomputed
     as one 16-channel vector (gyro 3, accel 3, mag 3, baro 1, GPS position 3, GPS velocity 3)
@@ -68,6 +107,56 @@ class SensorModel:
         self._std[10:13] = sp.gps_position_noise_m
         self._std[13:16] = sp.gps_velocity_noise_m_s
         self._satellites = int(sp.gps_satellites)
+        self._noise = np.zeros((NOISE_BLOCK, 16))
+        self._noise_next = NOISE_BLOCK  # the block is used up: draw on the next noisy sample
+        self._noise_rng: np.random.Generator | None = None
+
+    def sample_state(
+        self,
+        rng: np.random.Generator,
+        noise: bool,
+        x: np.ndarray,
+        u: np.ndarray,
+        p: np.ndarray,
+        y: np.ndarray,
+        need_outputs: bool,
+    ) -> SensorSample:
+        """:meth:`sample` straight from the kernel's state, inputs and params (for
+        ``Simulation.sensors``: one compiled call instead of a dozen numpy operations),
+        refreshing the outputs ``y`` first if ``need_outputs``. Readings are bit-identical
+        to :meth:`sample` on the same truth and the same Generator."""
+        if noise:
+            if rng is not self._noise_rng or self._noise_next == NOISE_BLOCK:
+                if rng is not self._noise_rng:
+                    # another Generator (a reset): normals drawn ahead for the old one are
+                    # not this one's
+                    self._noise_rng = rng
+                self._noise = rng.standard_normal((NOISE_BLOCK, 16))
+                self._noise_next = 0
+            n = self._noise[self._noise_next]
+            self._noise_next += 1
+        else:
+            n = self._noise[0]
+        v = np.empty(16)
+        sense_kernel(x, u, p, y, need_outputs, self._mag_ned, self._bias, self._std, n, noise, v)
+        baro = float(v[9])
+        # A frozen dataclass's __init__ sets each field through object.__setattr__ (1.6 us
+        # for these nine); filling the instance dict directly makes the same object in 1.0.
+        s = _new_object(SensorSample)
+        s.__dict__.update(
+            {
+                "gyro_rad_s": v[0:3],
+                "accel_m_s2": v[3:6],
+                "mag_gauss": v[6:9],
+                "baro_alt_m": baro,
+                "baro_pressure_pa": isa_pressure_pa(self.ground_altitude_amsl_m + baro),
+                "gps_position_ned_m": v[10:13],
+                "gps_velocity_ned_m_s": v[13:16],
+                "gps_fix": 3,
+                "gps_satellites": self._satellites,
+            }
+        )
+        return s
 
     def sample(
         self,

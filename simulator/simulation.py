@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from simulator import kernel
 from simulator import layout as L
@@ -20,6 +21,25 @@ from simulator.frames import quat_from_euler, rotation_matrix
 from simulator.params import SimParams, pack
 from simulator.sensors import SensorModel, SensorSample
 from simulator.trim import hover_trim
+
+
+@njit(cache=True, error_model="numpy")
+def _step_kernel(x, u, p, dt, n, w0, w1, w2, alpha, wind, backup):  # pragma: no cover
+    """Hold the commands and the wind in ``u``, advance ``x`` by ``n`` steps of ``dt`` [s];
+    if the state became non-finite, restore it from ``backup`` and return False. One compiled
+    call for what Simulation.step did in a dozen numpy operations (same arithmetic)."""
+    u[L.U_WREF0] = w0
+    u[L.U_WREF0 + 1] = w1
+    u[L.U_WREF0 + 2] = w2
+    u[L.U_ALPHA_CMD] = alpha
+    u[L.U_WIND_N] = wind[0]
+    u[L.U_WIND_E] = wind[1]
+    u[L.U_WIND_D] = wind[2]
+    backup[:] = x
+    if kernel.advance(x, u, p, dt, n):
+        return True
+    x[:] = backup
+    return False
 
 
 class SimulationDiverged(RuntimeError):
@@ -156,6 +176,9 @@ class Simulation:
         self._u = np.zeros(L.NU)
         self._y = np.zeros(L.NY)
         self._y_valid = False
+        self._x_backup = np.zeros(L.NX)
+        self._step_dt = math.nan  # the last dt_s given to step() and its number of substeps
+        self._step_n = 0
         self._sensor_model = SensorModel(params.sensors, params.environment.ground_altitude_amsl_m)
         self.reset()
 
@@ -225,27 +248,36 @@ class Simulation:
         max_rotor_speed_rad_s or the servo limit saturate there, as the hardware does;
         negative, NaN or infinite commands are refused with ValueError.
         """
-        n = self._substeps(dt_s)
+        # The runtime calls this every control tick: scalar checks and one compiled call,
+        # because numpy's isfinite/all and slicing cost more than the 10 ms of physics itself.
+        if dt_s == self._step_dt:
+            n = self._step_n
+        else:
+            n = self._substeps(dt_s)
+            self._step_dt = dt_s
+            self._step_n = n
         try:
-            w0, w1, w2 = (float(v) for v in w_ref_rad_s)
+            w0, w1, w2 = w_ref_rad_s
+            w0 = float(w0)
+            w1 = float(w1)
+            w2 = float(w2)
         except (TypeError, ValueError):
             shape = np.shape(w_ref_rad_s)
             raise ValueError(f"w_ref_rad_s: expected 3 values, got shape {shape}") from None
-        # scalar checks: numpy's isfinite/all cost more than the 10 ms of physics itself
         if not (math.isfinite(w0 + w1 + w2) and min(w0, w1, w2) >= 0.0):
             raise ValueError(f"w_ref_rad_s: must be finite and >= 0, got {[w0, w1, w2]}")
         a = float(alpha_cmd_rad)
         if not math.isfinite(a):
             raise ValueError(f"alpha_cmd_rad: must be finite, got {alpha_cmd_rad!r}")
-        u = self._u
-        u[L.U_WREF0] = w0
-        u[L.U_WREF0 + 1] = w1
-        u[L.U_WREF0 + 2] = w2
-        u[L.U_ALPHA_CMD] = a
-        u[L.U_WIND_N : L.U_WIND_D + 1] = self._wind.step(self.time_s, n * self._dt)
-        x_before = self._x.copy()
-        if not kernel.advance(self._x, u, self._p, self._dt, n):
-            self._x[:] = x_before
+        wind = self._wind
+        if wind.turbulence_std_m_s == 0.0 and not wind._gusts:
+            # steady air: Wind.step would return a copy of the mean and draw nothing
+            w = wind.mean_ned_m_s
+        else:
+            w = wind.step(self.time_s, n * self._dt)
+        if not _step_kernel(
+            self._x, self._u, self._p, self._dt, n, w0, w1, w2, a, w, self._x_backup
+        ):
             raise SimulationDiverged(
                 f"state became non-finite during step at t = {self.time_s:.4f} s; rolled back"
             )
@@ -300,16 +332,10 @@ class Simulation:
 
     def sensors(self) -> SensorSample:
         """One reading of every sensor now (noise drawn from the seeded sensor stream)."""
-        x = self._x
-        y = self._outputs()
-        return self._sensor_model.sample(
-            self._sensor_rng,
-            self._noise,
-            x[L.X_P : L.X_R + 1],
-            y[L.Y_FSB_X : L.Y_FSB_Z + 1],
-            y[L.Y_R00 : L.Y_R00 + 9].reshape(3, 3),
-            x[L.X_PN : L.X_PD + 1],
-            x[L.X_VN : L.X_VD + 1],
+        need = not self._y_valid
+        self._y_valid = True
+        return self._sensor_model.sample_state(
+            self._sensor_rng, self._noise, self._x, self._u, self._p, self._y, need
         )
 
     # ------------------------------------------------------------------------------ faults

@@ -18,14 +18,213 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
+from autopilot.control import kernels as K
 from autopilot.control.allocation import SPIN, Geometry, allocate_kernel
 from autopilot.control.controllers import make_controller
 from autopilot.control.design import ControlDesign
 
 MIN_TILT_COS = 0.5
 """Tilt compensation 1/(cos phi cos theta) is capped at 2 (60 deg of combined tilt)."""
+TWO_PI = 2.0 * math.pi
+
+# FlightControl's constants and state for the compiled sample (flat arrays, named slots).
+FP_HOVER = 0  # hover thrust m g [N]
+FP_IX = 1  # design inertia Ix, Iy, Iz [kg m^2]
+FP_JR = 4  # rotor inertia Jr [kg m^2]
+FP_DECOUPLE = 5  # 1.0: decoupling feedforward on
+FP_TAIL_GYRO_YAW = 6  # 1.0: cancel the tail-gyroscopic yaw torque too
+FP_SERVO_DECAY = 7  # exp(-Ts / tau_servo)
+FP_LAG_FRAC = 8  # weight of the servo's start angle in its mean over a sample
+FP_TS = 9  # control period Ts [s]
+FP_N = 10
+FS_W_LAST = 0  # last rotor speed commands (3) [rad/s]
+FS_ALPHA_LAST = 3  # last tail command [rad]
+FS_ALPHA_NOW = 4  # servo model: tail angle at the start of the coming sample [rad]
+FS_N = 5
+# The compiled sample's result: w_ref (3), alpha, torque (3), thrust, saturated.
+R_W = 0
+R_ALPHA = 3
+R_TQ = 4
+R_COL = 7
+R_SAT = 8
+R_N = 9
+
+
+@numba.njit(cache=True)
+def _finish_sample(u, fp, fs, g, y, tq, out, res, p, q, r, bypass, thrust_cmd):  # pragma: no cover
+    """Everything after the controller: tilt-compensated collective, decoupling feedforward,
+    allocation, the tail-gyroscopic correction and its second allocation, the servo model.
+    ``u``: controller output (L, M, N [N m], dF [N]); ``y``: the measured outputs; ``p, q,
+    r``: body rates [rad/s]; writes ``res`` (R_*). Same operations, in the same order, as the
+    Python FlightControl.step they replace (results bit for bit)."""
+    if bypass:
+        col = thrust_cmd
+    else:
+        tilt = max(math.cos(y[0]) * math.cos(y[1]), MIN_TILT_COS)
+        col = fp[FP_HOVER] / tilt + u[3]
+    tq[0] = u[0]
+    tq[1] = u[1]
+    tq[2] = u[2]
+    decouple = fp[FP_DECOUPLE] > 0.5
+    jr = fp[FP_JR]
+    if decouple:
+        # w x (I w) + w x h_rotors (body FRD)
+        ix = fp[FP_IX]
+        iy = fp[FP_IX + 1]
+        iz = fp[FP_IX + 2]
+        tq[0] += (iz - iy) * q * r
+        tq[1] += (ix - iz) * r * p
+        tq[2] += (iy - ix) * p * q
+        if jr > 0.0:
+            w0 = fs[FS_W_LAST]
+            w1 = fs[FS_W_LAST + 1]
+            w2 = fs[FS_W_LAST + 2]
+            sa = math.sin(fs[FS_ALPHA_LAST])
+            ca = math.cos(fs[FS_ALPHA_LAST])
+            hy = jr * w2 * SPIN[2] * sa
+            hz = -jr * (SPIN[0] * w0 + SPIN[1] * w1 + SPIN[2] * w2 * ca)
+            tq[0] += q * hz - r * hy
+            tq[1] += -p * hz
+            tq[2] += p * hy
+    alpha_now = fs[FS_ALPHA_NOW]
+    lag_frac = fp[FP_LAG_FRAC]
+    decay = fp[FP_SERVO_DECAY]
+    allocate_kernel(col, tq[0], tq[1], tq[2], g, alpha_now, lag_frac, out)
+    if decouple and jr > 0.0:
+        # Tilting the tail turns rotor 3's angular momentum: a torque -Jr w3 d3 alpha_dot
+        # (cos a, sin a) on pitch and yaw. The pitch part is a cross-coupling onto an axis
+        # the rotors actuate within the sample: cancel its mean over the coming sample
+        # (from the servo model's motion under this command) and allocate again. The yaw
+        # part is the tail's own response to its motion; "cancelling" it through the same
+        # lagging servo arrives too late and measured worse (docs/CONTROL.md), so it is
+        # left to the yaw loop unless tail_gyro_yaw is set.
+        a_cmd = out[3]
+        a_end = a_cmd + (alpha_now - a_cmd) * decay
+        a_mid = 0.5 * (a_end + alpha_now)
+        kick = jr * out[2] * SPIN[2] * (a_end - alpha_now) / fp[FP_TS]
+        tq[1] += kick * math.cos(a_mid)
+        if fp[FP_TAIL_GYRO_YAW] > 0.5:
+            tq[2] += kick * math.sin(a_mid)
+        allocate_kernel(col, tq[0], tq[1], tq[2], g, alpha_now, lag_frac, out)
+    fs[FS_W_LAST] = out[0]
+    fs[FS_W_LAST + 1] = out[1]
+    fs[FS_W_LAST + 2] = out[2]
+    fs[FS_ALPHA_LAST] = out[3]
+    fs[FS_ALPHA_NOW] = out[3] + (alpha_now - out[3]) * decay
+    res[R_W] = out[0]
+    res[R_W + 1] = out[1]
+    res[R_W + 2] = out[2]
+    res[R_ALPHA] = out[3]
+    res[R_TQ] = tq[0]
+    res[R_TQ + 1] = tq[1]
+    res[R_TQ + 2] = tq[2]
+    res[R_COL] = col
+    res[R_SAT] = out[4]
+
+
+@numba.njit(cache=True)
+def _sample_fhybrid(
+    cp,
+    x,
+    gains,
+    e0,
+    e_step,
+    d0,
+    d_step,
+    ts,
+    alpha_n,
+    radius,
+    fuzzy_on,
+    gain,
+    u,
+    fp,
+    fs,
+    g,
+    y,
+    uc,
+    tq,
+    out,
+    res,
+    y0,
+    y1,
+    y2,
+    y3,
+    p,
+    q,
+    r,
+    uc0,
+    uc1,
+    uc2,
+    uc3,
+    bypass,
+    thrust_cmd,
+):  # pragma: no cover - compiled
+    """One FlightControl sample with the F-Hybrid controller (kernels.fhybrid_step), in one
+    compiled call. Returns False (nothing changed) if the controller refuses its input."""
+    y[0] = y0
+    y[1] = y1
+    y[2] = y2
+    y[3] = y3
+    uc[0] = uc0
+    uc[1] = uc1
+    uc[2] = uc2
+    uc[3] = uc3
+    if not K.fhybrid_step(
+        cp, x, y, uc, gains, e0, e_step, d0, d_step, ts, alpha_n, radius, fuzzy_on, gain, u
+    ):
+        return False
+    _finish_sample(u, fp, fs, g, y, tq, out, res, p, q, r, bypass, thrust_cmd)
+    return True
+
+
+@numba.njit(cache=True)
+def _sample_arst(
+    cp,
+    x,
+    lam,
+    dead_zone,
+    trace_max,
+    structured,
+    adapt,
+    u,
+    fp,
+    fs,
+    g,
+    y,
+    uc,
+    tq,
+    out,
+    res,
+    y0,
+    y1,
+    y2,
+    y3,
+    p,
+    q,
+    r,
+    uc0,
+    uc1,
+    uc2,
+    uc3,
+    bypass,
+    thrust_cmd,
+):  # pragma: no cover - compiled
+    """One FlightControl sample with the ARST controller (kernels.arst_step)."""
+    y[0] = y0
+    y[1] = y1
+    y[2] = y2
+    y[3] = y3
+    uc[0] = uc0
+    uc[1] = uc1
+    uc[2] = uc2
+    uc[3] = uc3
+    if not K.arst_step(cp, x, y, uc, lam, dead_zone, trace_max, structured, adapt, u):
+        return False
+    _finish_sample(u, fp, fs, g, y, tq, out, res, p, q, r, bypass, thrust_cmd)
+    return True
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,29 +286,48 @@ class FlightControl:
         self.geometry = geometry
         self.decouple = bool(decouple)
         self.tail_gyro_yaw = bool(tail_gyro_yaw)
-        self._inertia = tuple(float(v) for v in design.inertia_kg_m2)
-        self._jr = geometry.rotor_inertia_kg_m2
+        self._ts = float(design.ts_s)
         self._torque = np.zeros(3)
         self.controller = make_controller(controller, design)
         self._g = geometry.packed()
         self._y = np.zeros(4)
         self._uc = np.zeros(4)
         self._out = np.empty(9)
-        self._hover_n = design.mass_kg * design.gravity_m_s2
-        allocate_kernel(self._hover_n, 0.0, 0.0, 0.0, self._g, 0.0, 0.0, self._out)
-        self._w_last = self._out[:3].copy()
-        self._alpha_last = float(self._out[3])
+        hover_n = design.mass_kg * design.gravity_m_s2
+        allocate_kernel(hover_n, 0.0, 0.0, 0.0, self._g, 0.0, 0.0, self._out)
         # Tail servo model (first order): its angle at the start of each sample, and the
         # weight of that angle in the mean over the sample.
         tau_s = geometry.servo_tau_s
         ts = design.ts_s
-        self._servo_decay = math.exp(-ts / tau_s) if tau_s > 0.0 else 0.0
-        lag = tau_s / ts * (1.0 - self._servo_decay) if tau_s > 0.0 else 0.0
+        servo_decay = math.exp(-ts / tau_s) if tau_s > 0.0 else 0.0
+        lag = tau_s / ts * (1.0 - servo_decay) if tau_s > 0.0 else 0.0
+        fp = np.zeros(FP_N)
+        fp[FP_HOVER] = hover_n
+        fp[FP_IX : FP_IX + 3] = [float(v) for v in design.inertia_kg_m2]
+        fp[FP_JR] = geometry.rotor_inertia_kg_m2
+        fp[FP_DECOUPLE] = 1.0 if self.decouple else 0.0
+        fp[FP_TAIL_GYRO_YAW] = 1.0 if self.tail_gyro_yaw else 0.0
+        fp[FP_SERVO_DECAY] = servo_decay
         # Splitting the thrust for the lagging servo's mean angle is an option (the default
         # is the commanded angle, as ArduPilot's AP_MotorsTri does); measured in
         # docs/CONTROL.md: about neutral over Monte-Carlo campaigns.
-        self._lag_frac = lag if servo_split else 0.0
-        self._alpha_now = self._alpha_last
+        fp[FP_LAG_FRAC] = lag if servo_split else 0.0
+        fp[FP_TS] = ts
+        self._fp = fp
+        self._fs = np.zeros(FS_N)
+        self._fs[FS_W_LAST : FS_W_LAST + 3] = self._out[:3]
+        self._fs[FS_ALPHA_LAST] = self._out[3]
+        self._fs[FS_ALPHA_NOW] = self._out[3]
+        # The compiled sample's leading arguments: the controller's arrays and constants
+        # (all updated in place, never replaced) ...
+        c = self.controller
+        if c.name == "fhybrid":
+            self._kernel = _sample_fhybrid
+        else:
+            self._kernel = _sample_arst
+        self._pre = (c._cp, c._x, *c._args)
+        # ... and, after the adaptation switch, FlightControl's own arrays.
+        self._post = (c._u, fp, self._fs, self._g, self._y, self._uc, self._torque, self._out)
         self._started = False
         self._alt_sp: float | None = None
         self._psi_sp = 0.0
@@ -130,7 +348,7 @@ class FlightControl:
         if alpha_rad is not None:
             if not math.isfinite(alpha_rad):
                 raise ValueError(f"alpha_rad not finite: {alpha_rad}")
-            self._alpha_now = float(alpha_rad)
+            self._fs[FS_ALPHA_NOW] = float(alpha_rad)
         y = self._measure(meas)
         uc0 = y.copy()
         if sp is not None:
@@ -150,110 +368,91 @@ class FlightControl:
         self._bypass = False
 
     def step(self, meas: Measurement, sp: Setpoint) -> Actuation:
-        """One control sample. Raises ValueError on a non-finite measurement or setpoint."""
+        """One control sample. Raises ValueError on a non-finite measurement or setpoint; a
+        refused sample changes nothing.
+
+        The arithmetic runs in one compiled call (controller, tilt compensation, decoupling
+        feedforward, both allocations, servo model); this method reads and checks the
+        inputs, keeps the targets and builds the Actuation."""
         if not self._started:
             self.reset(meas)
-        y = self._measure(meas)
-        uc = self._uc
-        e = sp.euler_rad
-        if len(e) != 3:
-            raise ValueError(f"Setpoint.euler_rad needs 3 entries, got {len(e)}")
-        uc[0] = e[0]
-        uc[1] = e[1]
-        if sp.yaw_rate_rad_s is not None:
-            rate = float(sp.yaw_rate_rad_s)
-            if not math.isfinite(rate):
-                raise ValueError(f"Setpoint.yaw_rate_rad_s not finite: {rate}")
-            self._psi_sp = math.remainder(self._psi_sp + rate * self.design.ts_s, 2 * math.pi)
-        else:
-            self._psi_sp = float(e[2])
-        uc[2] = self._psi_sp
-        bypass = sp.thrust_n is not None
-        if bypass:
-            thrust_cmd = float(sp.thrust_n)
-            if not (math.isfinite(thrust_cmd) and thrust_cmd >= 0.0):
-                raise ValueError(f"Setpoint.thrust_n must be finite and >= 0, got {thrust_cmd}")
-            uc[3] = y[3]  # altitude loop idles on the current height
-        else:
-            if sp.altitude_m is not None:
-                alt = float(sp.altitude_m)
-                if not math.isfinite(alt):
-                    raise ValueError(f"Setpoint.altitude_m not finite: {alt}")
-                self._alt_sp = alt
-            elif self._alt_sp is None or self._bypass:
-                self._alt_sp = float(y[3])
-            if self._bypass:
-                # Coming back from direct thrust: restart the altitude loop from here.
-                self.controller.reset_channel(3, float(y[3]), self._alt_sp)
-            uc[3] = self._alt_sp
-        self._bypass = bypass
-        if not (math.isfinite(uc[0]) and math.isfinite(uc[1]) and math.isfinite(uc[2])):
-            raise ValueError(f"Setpoint.euler_rad not finite: {list(e)}")
-        u = self.controller.step(y, uc)
-        if bypass:
-            col = thrust_cmd
-        else:
-            tilt = max(math.cos(y[0]) * math.cos(y[1]), MIN_TILT_COS)
-            col = self._hover_n / tilt + u[3]
-        tq = self._torque
-        tq[0] = u[0]
-        tq[1] = u[1]
-        tq[2] = u[2]
+        isfinite = math.isfinite
+        e = meas.euler_rad
+        y0 = float(e[0])
+        y1 = float(e[1])
+        y2 = float(e[2])
+        y3 = float(meas.altitude_m)
+        if not (isfinite(y0) and isfinite(y1) and isfinite(y2) and isfinite(y3)):
+            raise ValueError(f"measurement not finite: euler={list(e)}, altitude={meas.altitude_m}")
         if self.decouple:
-            self._feedforward(meas.omega_body_rad_s, tq)
-        out = self._out
-        allocate_kernel(col, tq[0], tq[1], tq[2], self._g, self._alpha_now, self._lag_frac, out)
-        if self.decouple and self._jr > 0.0:
-            # Tilting the tail turns rotor 3's angular momentum: a torque -Jr w3 d3 alpha_dot
-            # (cos a, sin a) on pitch and yaw. The pitch part is a cross-coupling onto an axis
-            # the rotors actuate within the sample: cancel its mean over the coming sample
-            # (from the servo model's motion under this command) and allocate again. The yaw
-            # part is the tail's own response to its motion; "cancelling" it through the same
-            # lagging servo arrives too late and measured worse (docs/CONTROL.md), so it is
-            # left to the yaw loop unless tail_gyro_yaw is set.
-            a_cmd = out[3]
-            a_end = a_cmd + (self._alpha_now - a_cmd) * self._servo_decay
-            a_mid = 0.5 * (a_end + self._alpha_now)
-            kick = self._jr * out[2] * SPIN[2] * (a_end - self._alpha_now) / self.design.ts_s
-            tq[1] += kick * math.cos(a_mid)
-            if self.tail_gyro_yaw:
-                tq[2] += kick * math.sin(a_mid)
-            allocate_kernel(col, tq[0], tq[1], tq[2], self._g, self._alpha_now, self._lag_frac, out)
-        self._w_last[:] = out[:3]
-        self._alpha_last = out[3]
-        self._alpha_now = out[3] + (self._alpha_now - out[3]) * self._servo_decay
-        sat = out[4] > 0.5
+            om = meas.omega_body_rad_s
+            p = float(om[0])
+            q = float(om[1])
+            r = float(om[2])
+            if not (isfinite(p) and isfinite(q) and isfinite(r)):
+                raise ValueError(f"measurement not finite: omega={list(om)}")
+        else:
+            p = q = r = 0.0  # the rates only feed the decoupling
+        se = sp.euler_rad
+        if len(se) != 3:
+            raise ValueError(f"Setpoint.euler_rad needs 3 entries, got {len(se)}")
+        uc0 = float(se[0])
+        uc1 = float(se[1])
+        rate = sp.yaw_rate_rad_s
+        if rate is not None:
+            rate = float(rate)
+            if not isfinite(rate):
+                raise ValueError(f"Setpoint.yaw_rate_rad_s not finite: {rate}")
+            psi_sp = math.remainder(self._psi_sp + rate * self._ts, TWO_PI)
+        else:
+            psi_sp = float(se[2])
+        thrust = sp.thrust_n
+        bypass = thrust is not None
+        alt_sp = self._alt_sp
+        if bypass:
+            thrust_cmd = float(thrust)
+            if not (isfinite(thrust_cmd) and thrust_cmd >= 0.0):
+                raise ValueError(f"Setpoint.thrust_n must be finite and >= 0, got {thrust_cmd}")
+            uc3 = y3  # altitude loop idles on the current height
+        else:
+            thrust_cmd = 0.0
+            if sp.altitude_m is not None:
+                alt_sp = float(sp.altitude_m)
+                if not isfinite(alt_sp):
+                    raise ValueError(f"Setpoint.altitude_m not finite: {alt_sp}")
+            elif alt_sp is None or self._bypass:
+                alt_sp = y3
+            uc3 = alt_sp
+        if not (isfinite(uc0) and isfinite(uc1) and isfinite(psi_sp)):
+            raise ValueError(f"Setpoint.euler_rad not finite: {list(se)}")
+        if not bypass and self._bypass:
+            # Coming back from direct thrust: restart the altitude loop from here.
+            self.controller.reset_channel(3, y3, alt_sp)
+        c = self.controller
+        switch = c._gain if self._kernel is _sample_fhybrid else not c.frozen
+        res = np.empty(R_N)
+        ok = self._kernel(
+            *self._pre, switch, *self._post, res,
+            y0, y1, y2, y3, p, q, r, uc0, uc1, psi_sp, uc3, bypass, thrust_cmd,
+        )  # fmt: skip
+        if not ok:
+            raise ValueError(
+                f"controller input not finite: y={[y0, y1, y2, y3]}, uc={[uc0, uc1, psi_sp, uc3]}"
+            )
+        self._psi_sp = psi_sp
+        self._alt_sp = alt_sp
+        self._bypass = bypass
+        sat = res[R_SAT] > 0.5
         self.steps += 1
         if sat:
             self.saturated_steps += 1
         return Actuation(
-            w_ref_rad_s=out[:3].copy(),
-            alpha_rad=float(out[3]),
-            torque_nm=tq.copy(),
-            thrust_n=float(col),
+            w_ref_rad_s=res[R_W : R_W + 3],
+            alpha_rad=float(res[R_ALPHA]),
+            torque_nm=res[R_TQ : R_TQ + 3],
+            thrust_n=float(res[R_COL]),
             saturated=bool(sat),
         )
-
-    def _feedforward(self, omega, tq: np.ndarray) -> None:
-        """Add ``w x (I w) + w x h_rotors`` (body FRD) to ``tq``."""
-        p = float(omega[0])
-        q = float(omega[1])
-        r = float(omega[2])
-        if not (math.isfinite(p) and math.isfinite(q) and math.isfinite(r)):
-            raise ValueError(f"measurement not finite: omega={list(omega)}")
-        ix, iy, iz = self._inertia
-        tq[0] += (iz - iy) * q * r
-        tq[1] += (ix - iz) * r * p
-        tq[2] += (iy - ix) * p * q
-        if self._jr > 0.0:
-            w = self._w_last
-            sa = math.sin(self._alpha_last)
-            ca = math.cos(self._alpha_last)
-            hy = self._jr * w[2] * SPIN[2] * sa
-            hz = -self._jr * (SPIN[0] * w[0] + SPIN[1] * w[1] + SPIN[2] * w[2] * ca)
-            tq[0] += q * hz - r * hy
-            tq[1] += -p * hz
-            tq[2] += p * hy
 
     def freeze_adaptation(self, frozen: bool) -> None:
         """Stop or resume adaptation (MIT rule or RLS) without touching the control law. Freeze
