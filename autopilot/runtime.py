@@ -150,6 +150,14 @@ class Runtime:
         self.vehicle = Vehicle(self.sim, self.store, cfg.home, notify=self.notify, ts_s=ts)
         if self.vehicle.fc is None:
             self.log(f"warning: controller unavailable: {self.vehicle.design_error}")
+        # The simulator and FlightControl load their compiled kernels when built; the
+        # estimator's loads at its first update (~10 ms from numba's cache). Do that on a
+        # copy now, so that the first tick is on time and a --speedup max run's figure is
+        # the loop's own.
+        import copy
+
+        v = self.vehicle
+        copy.deepcopy(v.estimator).update(v.sensors, v.ts_s, True)
 
     def _build_services(self) -> None:
         from autopilot.mavlink.commands import CommandService, install_vehicle_commands

@@ -111,6 +111,10 @@ class SensorModel:
         self._noise_next = NOISE_BLOCK  # the block is used up: draw on the next noisy sample
         self._noise_rng: np.random.Generator | None = None
 
+    def kernel_args(self) -> tuple:
+        """(mag_ned, bias, std, noise, noise_on) for :func:`sense_kernel`, noise off."""
+        return (self._mag_ned, self._bias, self._std, self._noise[0], False)
+
     def sample_state(
         self,
         rng: np.random.Generator,

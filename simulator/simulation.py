@@ -19,7 +19,7 @@ from simulator import layout as L
 from simulator.environment import Wind
 from simulator.frames import quat_from_euler, rotation_matrix
 from simulator.params import SimParams, pack
-from simulator.sensors import SensorModel, SensorSample
+from simulator.sensors import SensorModel, SensorSample, sense_kernel
 from simulator.trim import hover_trim
 
 
@@ -181,6 +181,19 @@ class Simulation:
         self._step_n = 0
         self._sensor_model = SensorModel(params.sensors, params.environment.ground_altitude_amsl_m)
         self.reset()
+        self._load_kernels()
+
+    def _load_kernels(self) -> None:
+        """Call every per-step kernel once on scratch copies (the state is untouched). Loading
+        a compiled kernel from numba's cache takes ~10 ms at its first call: here, not in
+        the first tick of a paced run (late by that much) or inside a timed loop."""
+        x = self._x.copy()
+        u = self._u.copy()
+        _step_kernel(x, u, self._p, self._dt, 1, 0.0, 0.0, 0.0, 0.0, np.zeros(3), x.copy())
+        kernel.outputs(x, u, self._p, np.zeros(L.NY))
+        sense_kernel(
+            x, u, self._p, np.zeros(L.NY), True, *self._sensor_model.kernel_args(), np.zeros(16)
+        )
 
     # ------------------------------------------------------------------------------ state
     def reset(

@@ -334,6 +334,25 @@ class FlightControl:
         self._bypass = False
         self.saturated_steps = 0
         self.steps = 0
+        self._load_kernel()
+
+    def _switch(self):
+        """The controller's adaptation switch as its kernel takes it: F-Hybrid's MIT gain
+        (0 while frozen), ARST's "adapt" flag."""
+        c = self.controller
+        return c._gain if self._kernel is _sample_fhybrid else not c.frozen
+
+    def _load_kernel(self) -> None:
+        """One sample on scratch copies of every state array (nothing here changes): loading
+        the compiled kernel from numba's cache takes ~10 ms at its first call, which belongs
+        in construction, not in the first control tick after arming."""
+        cp, x, *args = self._pre
+        u, fp, fs, g, y, uc, tq, out = self._post
+        self._kernel(
+            cp, x.copy(), *args, self._switch(), u.copy(), fp, fs.copy(), g, y.copy(),
+            uc.copy(), tq.copy(), out.copy(), np.empty(R_N),
+            0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0,
+        )  # fmt: skip
 
     @property
     def name(self) -> str:
@@ -428,11 +447,9 @@ class FlightControl:
         if not bypass and self._bypass:
             # Coming back from direct thrust: restart the altitude loop from here.
             self.controller.reset_channel(3, y3, alt_sp)
-        c = self.controller
-        switch = c._gain if self._kernel is _sample_fhybrid else not c.frozen
         res = np.empty(R_N)
         ok = self._kernel(
-            *self._pre, switch, *self._post, res,
+            *self._pre, self._switch(), *self._post, res,
             y0, y1, y2, y3, p, q, r, uc0, uc1, psi_sp, uc3, bypass, thrust_cmd,
         )  # fmt: skip
         if not ok:
