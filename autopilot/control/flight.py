@@ -44,6 +44,16 @@ FS_W_LAST = 0  # last rotor speed commands (3) [rad/s]
 FS_ALPHA_LAST = 3  # last tail command [rad]
 FS_ALPHA_NOW = 4  # servo model: tail angle at the start of the coming sample [rad]
 FS_N = 5
+# One work array holds them all, with the sample's scratch (fewer arguments to the compiled
+# call: numba's dispatcher checks each one, ~40 ns apiece).
+W_FP = 0
+W_FS = W_FP + FP_N
+W_G = W_FS + FS_N  # allocation geometry (Geometry.packed(), 5)
+W_Y = W_G + 5  # measured outputs phi, theta, psi [rad], h [m]
+W_UC = W_Y + 4  # references, same units
+W_TQ = W_UC + 4  # body moments asked (L, M, N) [N m]
+W_OUT = W_TQ + 3  # allocate_kernel's output (9)
+W_N = W_OUT + 9
 # The compiled sample's result: w_ref (3), alpha, torque (3), thrust, saturated.
 R_W = 0
 R_ALPHA = 3
@@ -130,23 +140,10 @@ def _sample_fhybrid(
     cp,
     x,
     gains,
-    e0,
-    e_step,
-    d0,
-    d_step,
-    ts,
-    alpha_n,
-    radius,
-    fuzzy_on,
+    cargs,
     gain,
     u,
-    fp,
-    fs,
-    g,
-    y,
-    uc,
-    tq,
-    out,
+    w,
     res,
     y0,
     y1,
@@ -163,7 +160,11 @@ def _sample_fhybrid(
     thrust_cmd,
 ):  # pragma: no cover - compiled
     """One FlightControl sample with the F-Hybrid controller (kernels.fhybrid_step), in one
-    compiled call. Returns False (nothing changed) if the controller refuses its input."""
+    compiled call. ``cargs`` = (e0, e_step, d0, d_step, ts, alpha_n, radius, fuzzy_on) of
+    fhybrid_step; ``w``: the work array (W_*). Returns False (nothing changed) if the
+    controller refuses its input."""
+    y = w[W_Y : W_Y + 4]
+    uc = w[W_UC : W_UC + 4]
     y[0] = y0
     y[1] = y1
     y[2] = y2
@@ -172,11 +173,13 @@ def _sample_fhybrid(
     uc[1] = uc1
     uc[2] = uc2
     uc[3] = uc3
-    if not K.fhybrid_step(
-        cp, x, y, uc, gains, e0, e_step, d0, d_step, ts, alpha_n, radius, fuzzy_on, gain, u
-    ):
+    ok = K.fhybrid_step(
+        cp, x, y, uc, gains, cargs[0], cargs[1], cargs[2], cargs[3], cargs[4], cargs[5],
+        cargs[6], cargs[7] > 0.5, gain, u,
+    )  # fmt: skip
+    if not ok:
         return False
-    _finish_sample(u, fp, fs, g, y, tq, out, res, p, q, r, bypass, thrust_cmd)
+    _finish_work(u, w, res, p, q, r, bypass, thrust_cmd)
     return True
 
 
@@ -184,19 +187,11 @@ def _sample_fhybrid(
 def _sample_arst(
     cp,
     x,
-    lam,
-    dead_zone,
-    trace_max,
-    structured,
+    gains,
+    cargs,
     adapt,
     u,
-    fp,
-    fs,
-    g,
-    y,
-    uc,
-    tq,
-    out,
+    w,
     res,
     y0,
     y1,
@@ -212,7 +207,10 @@ def _sample_arst(
     bypass,
     thrust_cmd,
 ):  # pragma: no cover - compiled
-    """One FlightControl sample with the ARST controller (kernels.arst_step)."""
+    """One FlightControl sample with the ARST controller (kernels.arst_step); ``cargs`` =
+    (lam, dead_zone, trace_max, structured); ``gains`` is unused (F-Hybrid's fuzzy table)."""
+    y = w[W_Y : W_Y + 4]
+    uc = w[W_UC : W_UC + 4]
     y[0] = y0
     y[1] = y1
     y[2] = y2
@@ -221,10 +219,18 @@ def _sample_arst(
     uc[1] = uc1
     uc[2] = uc2
     uc[3] = uc3
-    if not K.arst_step(cp, x, y, uc, lam, dead_zone, trace_max, structured, adapt, u):
+    if not K.arst_step(cp, x, y, uc, cargs[0], cargs[1], cargs[2], cargs[3] > 0.5, adapt, u):
         return False
-    _finish_sample(u, fp, fs, g, y, tq, out, res, p, q, r, bypass, thrust_cmd)
+    _finish_work(u, w, res, p, q, r, bypass, thrust_cmd)
     return True
+
+
+@numba.njit(cache=True, inline="always")
+def _finish_work(u, w, res, p, q, r, bypass, thrust_cmd):  # pragma: no cover - compiled
+    _finish_sample(
+        u, w[W_FP : W_FP + FP_N], w[W_FS : W_FS + FS_N], w[W_G : W_G + 5], w[W_Y : W_Y + 4],
+        w[W_TQ : W_TQ + 3], w[W_OUT : W_OUT + 9], res, p, q, r, bypass, thrust_cmd,
+    )  # fmt: skip
 
 
 @dataclass(frozen=True, slots=True)
@@ -287,12 +293,18 @@ class FlightControl:
         self.decouple = bool(decouple)
         self.tail_gyro_yaw = bool(tail_gyro_yaw)
         self._ts = float(design.ts_s)
-        self._torque = np.zeros(3)
         self.controller = make_controller(controller, design)
-        self._g = geometry.packed()
-        self._y = np.zeros(4)
-        self._uc = np.zeros(4)
-        self._out = np.empty(9)
+        w = np.zeros(W_N)
+        self._w = w
+        # views into the work array, for the Python side
+        fp = w[W_FP : W_FP + FP_N]
+        self._fs = w[W_FS : W_FS + FS_N]
+        self._g = w[W_G : W_G + 5]
+        self._g[:] = geometry.packed()
+        self._y = w[W_Y : W_Y + 4]
+        self._uc = w[W_UC : W_UC + 4]
+        self._torque = w[W_TQ : W_TQ + 3]
+        self._out = w[W_OUT : W_OUT + 9]
         hover_n = design.mass_kg * design.gravity_m_s2
         allocate_kernel(hover_n, 0.0, 0.0, 0.0, self._g, 0.0, 0.0, self._out)
         # Tail servo model (first order): its angle at the start of each sample, and the
@@ -301,7 +313,6 @@ class FlightControl:
         ts = design.ts_s
         servo_decay = math.exp(-ts / tau_s) if tau_s > 0.0 else 0.0
         lag = tau_s / ts * (1.0 - servo_decay) if tau_s > 0.0 else 0.0
-        fp = np.zeros(FP_N)
         fp[FP_HOVER] = hover_n
         fp[FP_IX : FP_IX + 3] = [float(v) for v in design.inertia_kg_m2]
         fp[FP_JR] = geometry.rotor_inertia_kg_m2
@@ -313,21 +324,22 @@ class FlightControl:
         # docs/CONTROL.md: about neutral over Monte-Carlo campaigns.
         fp[FP_LAG_FRAC] = lag if servo_split else 0.0
         fp[FP_TS] = ts
-        self._fp = fp
-        self._fs = np.zeros(FS_N)
         self._fs[FS_W_LAST : FS_W_LAST + 3] = self._out[:3]
         self._fs[FS_ALPHA_LAST] = self._out[3]
         self._fs[FS_ALPHA_NOW] = self._out[3]
         # The compiled sample's leading arguments: the controller's arrays and constants
-        # (all updated in place, never replaced) ...
+        # (all updated in place, never replaced), then the adaptation switch, then ours.
         c = self.controller
         if c.name == "fhybrid":
             self._kernel = _sample_fhybrid
+            gains = c._args[0]
+            cargs = [float(v) for v in c._args[1:8]] + [1.0 if c._args[8] else 0.0]
         else:
             self._kernel = _sample_arst
-        self._pre = (c._cp, c._x, *c._args)
-        # ... and, after the adaptation switch, FlightControl's own arrays.
-        self._post = (c._u, fp, self._fs, self._g, self._y, self._uc, self._torque, self._out)
+            gains = np.zeros((1, 1, 3))  # unused
+            cargs = [float(v) for v in c._args[0:3]] + [1.0 if c._args[3] else 0.0]
+        self._pre = (c._cp, c._x, gains, np.array(cargs))
+        self._post = (c._u, w)
         self._started = False
         self._alt_sp: float | None = None
         self._psi_sp = 0.0
@@ -346,11 +358,10 @@ class FlightControl:
         """One sample on scratch copies of every state array (nothing here changes): loading
         the compiled kernel from numba's cache takes ~10 ms at its first call, which belongs
         in construction, not in the first control tick after arming."""
-        cp, x, *args = self._pre
-        u, fp, fs, g, y, uc, tq, out = self._post
+        cp, x, gains, cargs = self._pre
+        u, w = self._post
         self._kernel(
-            cp, x.copy(), *args, self._switch(), u.copy(), fp, fs.copy(), g, y.copy(),
-            uc.copy(), tq.copy(), out.copy(), np.empty(R_N),
+            cp, x.copy(), gains, cargs, self._switch(), u.copy(), w.copy(), np.empty(R_N),
             0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0,
         )  # fmt: skip
 
@@ -463,12 +474,13 @@ class FlightControl:
         self.steps += 1
         if sat:
             self.saturated_steps += 1
+        # positional: keywords cost a frozen dataclass 0.2 us more per sample
         return Actuation(
-            w_ref_rad_s=res[R_W : R_W + 3],
-            alpha_rad=float(res[R_ALPHA]),
-            torque_nm=res[R_TQ : R_TQ + 3],
-            thrust_n=float(res[R_COL]),
-            saturated=bool(sat),
+            res[R_W : R_W + 3],  # w_ref_rad_s
+            float(res[R_ALPHA]),  # alpha_rad
+            res[R_TQ : R_TQ + 3],  # torque_nm
+            float(res[R_COL]),  # thrust_n
+            bool(sat),  # saturated
         )
 
     def freeze_adaptation(self, frozen: bool) -> None:
