@@ -42,6 +42,40 @@ def _step_kernel(x, u, p, dt, n, w0, w1, w2, alpha, wind, backup):  # pragma: no
     return False
 
 
+# Truth in one compiled call: every array field is a slice of one fresh buffer (T_* offsets).
+T_POS, T_VEL, T_VB, T_Q, T_EUL, T_OM, T_W, T_I, T_VM, T_THR, T_FSB, T_WIND, T_ROT, T_ERPM = (
+    0, 3, 6, 9, 13, 16, 19, 22, 25, 28, 31, 34, 37, 40,
+)  # fmt: skip
+T_N = 43
+
+
+@njit(cache=True, error_model="numpy")
+def _truth_kernel(x, u, p, y, need_outputs, erpm_per_rad_s, t):  # pragma: no cover
+    """The Truth arrays into ``t`` (T_*), refreshing the outputs ``y`` first if asked.
+    Same values as slicing (and, for the eRPM, multiplying) the state and outputs."""
+    if need_outputs:
+        kernel.outputs(x, u, p, y)
+    for i in range(3):
+        t[T_POS + i] = x[L.X_PN + i]
+        t[T_VEL + i] = x[L.X_VN + i]
+        t[T_VB + i] = y[L.Y_VB0 + i]
+        t[T_EUL + i] = y[L.Y_EUL0 + i]
+        t[T_OM + i] = x[L.X_P + i]
+        t[T_W + i] = x[L.X_W0 + i]
+        t[T_I + i] = x[L.X_I0 + i]
+        t[T_VM + i] = y[L.Y_VM0 + i]
+        t[T_THR + i] = y[L.Y_T0 + i]
+        t[T_FSB + i] = y[L.Y_FSB_X + i]
+        t[T_WIND + i] = u[L.U_WIND_N + i]
+        t[T_ROT + i] = x[L.X_TH0 + i]
+        t[T_ERPM + i] = x[L.X_W0 + i] * erpm_per_rad_s
+    for i in range(4):
+        t[T_Q + i] = x[L.X_QW + i]
+
+
+_new_object = object.__new__
+
+
 class SimulationDiverged(RuntimeError):
     """The state became non-finite; the step was rolled back."""
 
@@ -179,6 +213,7 @@ class Simulation:
         self._x_backup = np.zeros(L.NX)
         self._step_dt = math.nan  # the last dt_s given to step() and its number of substeps
         self._step_n = 0
+        self._erpm_per_rad_s = params.motor.pole_pairs * 60.0 / (2 * math.pi)
         self._sensor_model = SensorModel(params.sensors, params.environment.ground_altitude_amsl_m)
         self.reset()
         self._load_kernels()
@@ -191,6 +226,7 @@ class Simulation:
         u = self._u.copy()
         _step_kernel(x, u, self._p, self._dt, 1, 0.0, 0.0, 0.0, 0.0, np.zeros(3), x.copy())
         kernel.outputs(x, u, self._p, np.zeros(L.NY))
+        _truth_kernel(x, u, self._p, np.zeros(L.NY), True, 1.0, np.empty(T_N))
         sense_kernel(
             x, u, self._p, np.zeros(L.NY), True, *self._sensor_model.kernel_args(), np.zeros(16)
         )
@@ -309,39 +345,42 @@ class Simulation:
         return n
 
     # ------------------------------------------------------------------------------ readout
-    def _outputs(self) -> np.ndarray:
-        if not self._y_valid:
-            kernel.outputs(self._x, self._u, self._p, self._y)
-            self._y_valid = True
-        return self._y
-
     def truth(self) -> Truth:
-        """The true state now (copies; safe to keep)."""
+        """The true state now (arrays of its own per call; safe to keep)."""
         x = self._x
-        y = self._outputs()
-        return Truth(
-            time_s=self.time_s,
-            position_ned_m=x[L.X_PN : L.X_PD + 1].copy(),
-            velocity_ned_m_s=x[L.X_VN : L.X_VD + 1].copy(),
-            velocity_body_m_s=y[L.Y_VB0 : L.Y_VB0 + 3].copy(),
-            quaternion_wxyz=x[L.X_QW : L.X_QZ + 1].copy(),
-            euler_rad=y[L.Y_EUL0 : L.Y_EUL0 + 3].copy(),
-            omega_body_rad_s=x[L.X_P : L.X_R + 1].copy(),
-            rotor_speed_rad_s=x[L.X_W0 : L.X_W0 + 3].copy(),
-            motor_current_a=x[L.X_I0 : L.X_I0 + 3].copy(),
-            motor_voltage_v=y[L.Y_VM0 : L.Y_VM0 + 3].copy(),
-            alpha_rad=float(x[L.X_ALPHA]),
-            thrust_n=y[L.Y_T0 : L.Y_T0 + 3].copy(),
-            battery_voltage_v=float(y[L.Y_VBATT]),
-            battery_current_a=float(y[L.Y_IBATT]),
-            battery_remaining=float(y[L.Y_SOC]),
-            on_ground=bool(x[L.X_GROUND] > 0.5),
-            specific_force_body_m_s2=y[L.Y_FSB_X : L.Y_FSB_Z + 1].copy(),
-            wind_ned_m_s=self._u[L.U_WIND_N : L.U_WIND_D + 1].copy(),
-            rotor_angle_rad=x[L.X_TH0 : L.X_TH0 + 3].copy(),
-            motor_erpm=x[L.X_W0 : L.X_W0 + 3]
-            * (self.params.motor.pole_pairs * 60.0 / (2 * math.pi)),
+        y = self._y
+        need = not self._y_valid
+        self._y_valid = True
+        t = np.empty(T_N)
+        _truth_kernel(x, self._u, self._p, y, need, self._erpm_per_rad_s, t)
+        # one compiled call and the instance dict filled at once: a frozen dataclass sets
+        # each of these 20 fields through object.__setattr__ (8.9 us per call before)
+        tr = _new_object(Truth)
+        tr.__dict__.update(
+            {
+                "time_s": self._steps * self._dt,
+                "position_ned_m": t[T_POS : T_POS + 3],
+                "velocity_ned_m_s": t[T_VEL : T_VEL + 3],
+                "velocity_body_m_s": t[T_VB : T_VB + 3],
+                "quaternion_wxyz": t[T_Q : T_Q + 4],
+                "euler_rad": t[T_EUL : T_EUL + 3],
+                "omega_body_rad_s": t[T_OM : T_OM + 3],
+                "rotor_speed_rad_s": t[T_W : T_W + 3],
+                "motor_current_a": t[T_I : T_I + 3],
+                "motor_voltage_v": t[T_VM : T_VM + 3],
+                "alpha_rad": float(x[L.X_ALPHA]),
+                "thrust_n": t[T_THR : T_THR + 3],
+                "battery_voltage_v": float(y[L.Y_VBATT]),
+                "battery_current_a": float(y[L.Y_IBATT]),
+                "battery_remaining": float(y[L.Y_SOC]),
+                "on_ground": bool(x[L.X_GROUND] > 0.5),
+                "specific_force_body_m_s2": t[T_FSB : T_FSB + 3],
+                "wind_ned_m_s": t[T_WIND : T_WIND + 3],
+                "rotor_angle_rad": t[T_ROT : T_ROT + 3],
+                "motor_erpm": t[T_ERPM : T_ERPM + 3],
+            }
         )
+        return tr
 
     def sensors(self) -> SensorSample:
         """One reading of every sensor now (noise drawn from the seeded sensor stream)."""

@@ -89,3 +89,47 @@ def test_step_matches_wind_step_plus_advance_with_turbulence_and_gusts(realistic
         if k == 60:
             for s in (a, b):
                 s.set_wind((0.0, 0.0, 0.0), 0.0)  # steady air again: the fast path
+
+
+def test_truth_matches_the_state_and_outputs_it_is_read_from(realistic):
+    sim = Simulation(realistic, seed=2)
+    t = hover_trim(realistic)
+    sim.reset((1.0, -2.0, -5.0), euler_rad=(0.1, -0.05, 0.4), on_ground=False, motors_at_hover=True)
+    sim.set_wind((1.0, 0.5, 0.0), 0.3)
+    sim.step(t.w_rad_s * 1.05, t.alpha_rad, 0.01)
+    tr = sim.truth()
+    x = sim.state_vector()
+    u = sim.input_vector()
+    y = np.zeros(L.NY)
+    kernel.outputs(x, u, sim._p, y)
+    erpm = x[L.X_W0 : L.X_W0 + 3] * (realistic.motor.pole_pairs * 60.0 / (2 * np.pi))
+    want = {
+        "time_s": 0.01,
+        "position_ned_m": x[L.X_PN : L.X_PD + 1],
+        "velocity_ned_m_s": x[L.X_VN : L.X_VD + 1],
+        "velocity_body_m_s": y[L.Y_VB0 : L.Y_VB0 + 3],
+        "quaternion_wxyz": x[L.X_QW : L.X_QZ + 1],
+        "euler_rad": y[L.Y_EUL0 : L.Y_EUL0 + 3],
+        "omega_body_rad_s": x[L.X_P : L.X_R + 1],
+        "rotor_speed_rad_s": x[L.X_W0 : L.X_W0 + 3],
+        "motor_current_a": x[L.X_I0 : L.X_I0 + 3],
+        "motor_voltage_v": y[L.Y_VM0 : L.Y_VM0 + 3],
+        "alpha_rad": x[L.X_ALPHA],
+        "thrust_n": y[L.Y_T0 : L.Y_T0 + 3],
+        "battery_voltage_v": y[L.Y_VBATT],
+        "battery_current_a": y[L.Y_IBATT],
+        "battery_remaining": y[L.Y_SOC],
+        "on_ground": False,
+        "specific_force_body_m_s2": y[L.Y_FSB_X : L.Y_FSB_Z + 1],
+        "wind_ned_m_s": u[L.U_WIND_N : L.U_WIND_D + 1],
+        "rotor_angle_rad": x[L.X_TH0 : L.X_TH0 + 3],
+        "motor_erpm": erpm,
+    }
+    for name, value in want.items():
+        assert np.array_equal(getattr(tr, name), value), name
+    assert tr.altitude_m == -x[L.X_PD]
+    # each Truth owns its arrays: a later step does not change a kept one
+    kept = tr.position_ned_m.copy()
+    sim.step(t.w_rad_s, t.alpha_rad, 0.01)
+    assert np.array_equal(tr.position_ned_m, kept)
+    assert not np.array_equal(sim.truth().position_ned_m, kept)
