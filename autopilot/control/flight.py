@@ -11,6 +11,11 @@ with ``h_rotors = sum Jr w_i d_i n_i`` from the last rotor and tail commands (th
 inner-loop decoupling of multirotor attitude control), plus the pitch part of the torque that
 tilting the tail exerts by turning rotor 3's angular momentum. Without it the yaw correction
 pitches the craft (measured in docs/CONTROL.md).
+
+Speed: the whole sample after input checking (controller kernel, tilt compensation,
+feedforward, both allocations, servo model) is one numba call over one preallocated work array
+(``_sample_fhybrid`` / ``_sample_arst``), bit-identical to the Python it replaced
+(tests/control/test_flight_kernel.py keeps that as an oracle).
 """
 
 from __future__ import annotations
