@@ -202,6 +202,21 @@ def fhybrid_step(
             lo = cp[c, FH_LO + i]
             hi = cp[c, FH_HI + i]
             cand[i] = lo if v < lo else (hi if v > hi else v)
+        # Unit DC gain by construction. Every channel's plant is a double integrator
+        # (A(1) = 0), so the closed loop's steady gain is T(1)/S(1). Independent MIT steps on
+        # s0..s2 and t0 break T(1) = S(1), and S(1) is a small difference of large
+        # coefficients that the per-coefficient box does not bound: in flight it drifted to
+        # 2.5x nominal, a steady gain of 0.4, and setpoint steps crept in over seconds. So t0
+        # is derived: (t0 + t1) A0(1) = S(1), with t1 still adapted by its MIT gradient; a
+        # step that would take the derived t0 out of its box is refused like an unstable one.
+        # (in deviations from the nominal design, which has T(1) = S(1), so that a step that
+        # moves nothing leaves t0 exactly nominal)
+        d_s1 = (
+            (cand[2] - cp[c, FH_THN + 2])
+            + (cand[3] - cp[c, FH_THN + 3])
+            + (cand[4] - cp[c, FH_THN + 4])
+        )
+        cand[5] = cp[c, FH_THN + 5] + d_s1 / (1.0 + a0c) - (cand[6] - cp[c, FH_THN + 6])
         r0 = cand[0]
         r1 = cand[1]
         s0 = cand[2]
@@ -214,7 +229,15 @@ def fhybrid_step(
         poly[3] = a3 + a2 * r0 + a1 * r1 + b0 * s2 + b1 * s1 + b2 * s0
         poly[4] = a3 * r0 + a2 * r1 + b1 * s2 + b2 * s1
         poly[5] = a3 * r1 + b2 * s2
-        if schur_stable(poly, radius):
+        # The per-coefficient box leaves S(1) free (see above), so bound it too, with the
+        # same relative band as the box: the loop's low-frequency gain stays near its design.
+        s1n = cp[c, FH_THN + 2] + cp[c, FH_THN + 3] + cp[c, FH_THN + 4]
+        s1c = s0 + s1 + s2
+        band = (cp[c, FH_HI + 2] - cp[c, FH_THN + 2]) / abs(cp[c, FH_THN + 2])
+        t0c = cand[5]
+        if abs(s1c - s1n) > band * abs(s1n) or t0c < cp[c, FH_LO + 5] or t0c > cp[c, FH_HI + 5]:
+            x[c, FX_REJ] += 1.0
+        elif schur_stable(poly, radius):
             for i in range(7):
                 x[c, FX_TH + i] = cand[i]
         else:

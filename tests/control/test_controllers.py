@@ -262,3 +262,44 @@ def test_frozen_adaptation_keeps_parameters(name):
         plant.push(y, u)
     moved = [k for k in before if k.endswith(".r0") and ctrl.internals()[k] != before[k]]
     assert moved  # adaptation resumes
+
+
+def test_adaptation_keeps_unit_dc_gain_and_bounded_low_frequency_gain():
+    """Every channel's plant is a double integrator (A(1) = 0), so the closed loop's steady gain
+    is T(1)/S(1). Independent MIT steps used to let S(1) (a small difference of large
+    coefficients) drift to 2.5x nominal in flight: a steady gain of 0.4 and setpoint steps
+    that crept in over seconds. The adaptation keeps T(1) = S(1) exactly and S(1) within the
+    projection band of its nominal value, whatever the plant error."""
+    d = design(0.01, adapt_gain=20.0)
+    ctrl = make_controller("fhybrid", d)
+    ctrl.reset(np.zeros(4))
+    plant = mismatched_plant(d, (0.3, 2.5, 0.5, 1.8), 0.06, np.zeros(4))
+    nominal = np.array([c.theta for c in d.channels])
+    s1_nominal = nominal[:, 2:5].sum(axis=1)
+    moved = False
+    for k in range(800):
+        y = plant.output()
+        uc = np.array([0.05 if (k // 100) % 2 else -0.05, 0.03, -0.04, 0.5 * ((k // 200) % 2)])
+        plant.push(y, ctrl.step(y, uc).copy())
+        th = ctrl.parameters()
+        moved = moved or not np.allclose(th, nominal)
+        for c, ch in enumerate(d.channels):
+            s_one = th[c, 2:5].sum()
+            t_one = (th[c, 5] + th[c, 6]) * (1.0 + ch.A0[1])
+            assert t_one == pytest.approx(s_one, rel=1e-9, abs=1e-15)
+            assert abs(s_one - s1_nominal[c]) <= d.adapt_band * abs(s1_nominal[c]) * (1 + 1e-9)
+    assert moved  # the test would be empty if nothing adapted
+
+
+def test_tracked_step_reaches_the_setpoint_on_a_mismatched_plant():
+    """Unit DC gain survives adaptation: a roll step on a plant with 40 % less control gain
+    ends on the setpoint (no integral action is needed for that on an integrating plant)."""
+    d = design(0.01)
+    ctrl = make_controller("fhybrid", d)
+    ctrl.reset(np.zeros(4))
+    plant = mismatched_plant(d, (0.6, 1, 1, 1), 0.03, np.zeros(4))
+    target = math.radians(10)
+    for _ in range(500):
+        y = plant.output()
+        plant.push(y, ctrl.step(y, np.array([target, 0, 0, 0])).copy())
+    assert plant.output()[0] == pytest.approx(target, rel=1e-3)

@@ -70,10 +70,18 @@ def test_paper_scenario_pitch_and_yaw_as_reported(results):
     recs = results[2]
     th, ps = recs[("paper", "fhybrid", "theta")], recs[("paper", "fhybrid", "psi")]
     # pitch settles within the claim with zero steady-state error; its overshoot (yaw-pitch
-    # coupling through the tail at Ts = 0.2 s, plus the MIT layer) is about 1.2 %
+    # coupling through the tail at Ts = 0.2 s, plus the MIT layer) is about 1.2 %: the one
+    # miss of the paper's claim
     assert th["settling_s"] <= 1.5 and th["e_ss"] <= 0.01 and th["overshoot_pct"] < 2.5
-    # yaw: no overshoot to speak of, but the MIT layer slows the tail of the response
-    assert ps["settling_s"] < 2.5 and ps["overshoot_pct"] <= 1.0 and ps["e_ss"] <= 0.01
+    # yaw meets the claim since the adaptation keeps T(1) = S(1) and bounds S(1) (it settled
+    # in 1.9 s while S(1) was free to drift)
+    assert ps["settling_s"] <= 1.5 and ps["overshoot_pct"] <= 1.0 and ps["e_ss"] <= 0.01
+    assert ps["meets_claim"] is True
+    # and F-Hybrid settles faster than the adaptive RST on every attitude axis
+    for ax in ("phi", "theta", "psi"):
+        assert (
+            recs[("paper", "fhybrid", ax)]["settling_s"] < recs[("paper", "arst", ax)]["settling_s"]
+        ), ax
     for r in (recs[("paper", "fhybrid", a)] for a in ("phi", "theta", "psi")):
         claim = r["settling_s"] <= 1.5 and r["overshoot_pct"] <= 1.0 and r["e_ss"] <= 0.01
         assert r["meets_claim"] is claim
@@ -106,9 +114,11 @@ def test_robust_fhybrid_stays_bounded_where_arst_diverges(results):
         assert fh["peak_abs"] < 5.0 and fh["disturbance_peak"] < 2.0
         assert ar["disturbance_peak"] > 10 * fh["disturbance_peak"]
         assert fh["itae"] < ar["itae"]
-    # within the 2.5 s before the disturbance only F-Hybrid's roll settles (to 2 %)
-    fh, ar = recs[("robust", "fhybrid", "phi")], recs[("robust", "arst", "phi")]
-    assert fh["settling_s"] is not None and ar["settling_s"] is None
+    # within the 2.5 s before the disturbance F-Hybrid settles roll and yaw (to 2 %), the
+    # adaptive RST none; neither settles pitch
+    for ax in ("phi", "psi"):
+        fh, ar = recs[("robust", "fhybrid", ax)], recs[("robust", "arst", ax)]
+        assert fh["settling_s"] is not None and ar["settling_s"] is None, ax
 
 
 def test_markdown_and_csv_written(results):
