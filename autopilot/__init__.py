@@ -1,1 +1,1 @@
-"""autopilot."""
+"""autopilot: the emulated flight controller (runtime, control, MAVLink, paper reproduction)."""

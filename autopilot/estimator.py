@@ -44,6 +44,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+import simulator  # noqa: F401 - first: keys numba's kernel cache by source (simulator/jitcache.py)
+
 # state vector layout (named, not magic numbers)
 QW, QX, QY, QZ = 0, 1, 2, 3
 PN, PE, PD = 4, 5, 6
