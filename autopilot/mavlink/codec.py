@@ -8,6 +8,7 @@ per peer, so a truncated datagram from one client can never corrupt another clie
 
 from __future__ import annotations
 
+import math
 import struct
 from dataclasses import dataclass
 
@@ -44,14 +45,59 @@ class Encoder:
             raise ValueError(f"system id must be 1..255, got {sysid}")
         self.mav = M.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.frames = 0
+        self.clamped_fields = 0
+        """Float fields sent as +-inf because their value is beyond the float32 range."""
 
     def encode(self, msg: M.MAVLink_message) -> bytes:
-        """Serialise ``msg`` (signed if signing is set up on this link) and advance the sequence."""
+        """Serialise ``msg`` (signed if signing is set up on this link) and advance the sequence.
+
+        MAVLink floats are IEEE float32: a finite value beyond +-FLT_MAX (a diverging controller's
+        thrust, say) goes out as +-inf, as a float32 cast would make it, and is counted in
+        ``clamped_fields``; NaN stays NaN. struct would otherwise refuse the whole frame."""
         mav = self.mav
-        buf = msg.pack(mav)
+        try:
+            buf = msg.pack(mav)
+        except OverflowError:
+            self.clamped_fields += _clamp_float_fields(msg)
+            buf = msg.pack(mav)
         mav.seq = (mav.seq + 1) & 0xFF
         self.frames += 1
         return buf
+
+
+FLT_MAX = 3.4028234663852886e38
+"""Largest finite IEEE float32."""
+
+
+def _f32(x: float) -> float:
+    """``x`` as it survives a float32 field: beyond +-FLT_MAX it is +-inf (NaN, inf kept)."""
+    if x > FLT_MAX or x < -FLT_MAX:
+        return math.copysign(math.inf, x)
+    return x
+
+
+def _clamp_float_fields(msg: M.MAVLink_message) -> int:
+    """Replace out-of-range values of ``msg``'s float fields (scalars and arrays) by +-inf in
+    place; returns how many values changed."""
+    n = 0
+    for name, ftype in zip(msg.fieldnames, msg.fieldtypes, strict=True):
+        if ftype != "float":
+            continue
+        v = getattr(msg, name)
+        if isinstance(v, list | tuple):
+            vals = [float(x) for x in v]
+            new = [_f32(x) for x in vals]
+            changed = sum(1 for a, b in zip(vals, new, strict=True) if a != b)
+            if changed:
+                setattr(msg, name, new)
+                n += changed
+        else:
+            x = float(v)
+            y = _f32(x)
+            if y != x:
+                setattr(msg, name, y)
+                n += 1
+    return n
 
 
 class Decoder:

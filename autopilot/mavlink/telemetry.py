@@ -13,6 +13,7 @@ battery figures come from the battery model (a sensor in its own right).
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -101,10 +102,15 @@ class TelemetryService:
         prearm: Callable[[], list[str]] | None = None,
         load: Callable[[], float] | None = None,
         wall: Callable[[], float] | None = None,
+        on_error: Callable[[str], None] | None = None,
     ) -> None:
         """``vehicle`` is an :class:`autopilot.vehicle.Vehicle`; ``load()`` the loop's CPU
         load (0..1) for SYS_STATUS; ``wall()`` the scheduler's wall clock (s), given for
-        unpaced runs only, caps stream rates per wall second (TEL_WALL_CAP)."""
+        unpaced runs only, caps stream rates per wall second (TEL_WALL_CAP); ``on_error(text)``
+        reports a stream whose builder or send raised (once per stream; default: stderr)."""
+        self.on_error = on_error or (lambda text: print(text, file=sys.stderr, flush=True))
+        self.stream_errors: dict[int, int] = {}
+        """Failed sends per message id: a failing stream is skipped for that slot only."""
         self.router = router
         self.v = vehicle
         self.store = store
@@ -214,8 +220,11 @@ class TelemetryService:
         send = self.router.send
         for s, period in self._active:
             if now_s + 1e-9 >= s.next_due_s and (not cap or w >= s.next_wall_s):
-                for msg in self.builders[s.msg_id]():
-                    send(msg)
+                try:
+                    for msg in self.builders[s.msg_id]():
+                        send(msg)
+                except Exception as exc:  # telemetry is output only: never stop the loop
+                    self._stream_failed(s.msg_id, exc)
                 # keep the phase (no drift); skip missed slots instead of bursting
                 s.next_due_s += period
                 if s.next_due_s <= now_s:
@@ -229,6 +238,17 @@ class TelemetryService:
             next_wall = min(next_wall, s.next_wall_s)
         self._next_any = next_any
         self._next_wall_any = next_wall if cap else -math.inf
+
+    def _stream_failed(self, msg_id: int, exc: Exception) -> None:
+        """A stream raised: count it, say so the first time, and let the loop run on. Nothing
+        the vehicle computes may stop the scheduler through its telemetry."""
+        n = self.stream_errors.get(msg_id, 0) + 1
+        self.stream_errors[msg_id] = n
+        if n == 1:
+            self.on_error(
+                f"telemetry stream {msg_id} failed ({type(exc).__name__}: {exc}); "
+                "skipping its failing samples, the loop keeps running"
+            )
 
     # -- commands ------------------------------------------------------------------------------
     def _cmd_set_interval(self, cmd: Command, peer: Peer) -> Result:

@@ -1,4 +1,8 @@
+import math
+import struct
 from pathlib import Path
+
+import pytest
 
 from autopilot.mavlink.codec import (
     PROTOCOL_VERSION_CRC_EXTRA,
@@ -78,3 +82,31 @@ def test_protocol_version_matches_the_standard_definition(tmp_path: Path):
     payload = raw[10 : 10 + raw[1]]
     assert int.from_bytes(payload[0:2], "little") == 200
     assert int.from_bytes(payload[2:4], "little") == 100
+
+
+def test_floats_beyond_float32_go_out_as_inf_and_are_counted():
+    # A diverging controller's thrust (1e52 N) must not make struct refuse the whole frame:
+    # MAVLink floats are float32, so the value is sent as a float32 cast makes it (+-inf).
+    e = Encoder(1)
+    msg = M.MAVLink_attitude_target_message(5, 0, [1.0, 1e40, -1e300, 0.0], 1e52, -2e39, 0.5, 0.25)
+    (m,) = Decoder().feed(e.encode(msg))
+    assert m.q[0] == 1.0 and m.q[1] == math.inf and m.q[2] == -math.inf and m.q[3] == 0.0
+    assert m.body_roll_rate == math.inf and m.body_pitch_rate == -math.inf
+    assert m.body_yaw_rate == 0.5 and m.thrust == 0.25 and m.time_boot_ms == 5
+    assert e.clamped_fields == 4 and e.frames == 1
+
+
+def test_nan_stays_nan_and_in_range_values_are_untouched():
+    e = Encoder(1)
+    big = 3.4e38  # still a finite float32
+    msg = M.MAVLink_attitude_target_message(0, 0, [1.0, 0.0, 0.0, 0.0], math.nan, big, -big, 0.0)
+    (m,) = Decoder().feed(e.encode(msg))
+    assert math.isnan(m.body_roll_rate)
+    assert math.isfinite(m.body_pitch_rate) and m.body_pitch_rate == pytest.approx(big, rel=1e-6)
+    assert e.clamped_fields == 0
+
+
+def test_an_overflow_in_an_integer_field_is_still_an_error():
+    # Only float32 range is a wire-format fact; an integer out of range is a caller's bug.
+    with pytest.raises(struct.error):
+        Encoder(1).encode(M.MAVLink_heartbeat_message(15, 12, 1, 0, 3, 300))

@@ -168,3 +168,36 @@ def test_unpaced_runs_cap_streams_per_wall_second(router, vehicle):
     for k in range(2000, 3000):
         t.tick(k * 0.001)
     assert len(router.sent("ATTITUDE")) == pytest.approx(50, abs=1)  # simulated-time rates
+
+
+def test_internals_beyond_float32_are_streamed_as_inf_and_the_loop_runs_on(router, vehicle):
+    # a diverged ARST's cond(M) and S coefficients (1e52 and more) used to make struct raise
+    # out of scheduler.run; now the DEBUG_VECT goes out with +-inf in those fields
+    cmds = CommandService(router)
+    errors: list[str] = []
+    tele = TelemetryService(router, vehicle, vehicle.store, cmds, on_error=errors.append)
+    real = vehicle.fc.internals
+    vehicle.fc.internals = lambda: {**real(), "phi.s0": 1e52, "phi.s1": -1e300, "phi.s2": 2.0}
+    _count(router, tele, "DEBUG_VECT", 1.0)
+    s_phi = [m for m in router.sent("DEBUG_VECT") if m.name == "S.phi"]
+    assert s_phi and all((m.x, m.y, m.z) == (math.inf, -math.inf, 2.0) for m in s_phi)
+    assert router.sent("HEARTBEAT") and errors == []
+
+
+def test_a_failing_stream_is_reported_once_and_the_others_keep_their_rates(router, vehicle):
+    cmds = CommandService(router)
+    errors: list[str] = []
+    tele = TelemetryService(router, vehicle, vehicle.store, cmds, on_error=errors.append)
+    n_ok = _count(router, tele, "ATTITUDE", 2.0)
+
+    def broken() -> list:
+        raise ZeroDivisionError("builder bug")
+
+    tele.add_stream(M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, broken, default_hz=50.0)
+    tele.builders[M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION] = broken
+    tele._reschedule()
+    n_after = _count(router, tele, "ATTITUDE", 2.0)
+    assert n_after == n_ok  # ATTITUDE unaffected by its failing neighbour
+    assert router.sent("ATTITUDE_QUATERNION") == []
+    assert len(errors) == 1 and "ZeroDivisionError" in errors[0]
+    assert tele.stream_errors[M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION] >= 50
