@@ -22,8 +22,11 @@ kept) by the largest factor that fits. 2) The collective is clipped into the ban
 those moments. 3) Yaw gets what is left: |F3s| is limited by the servo (|alpha| <= limit)
 and the rear rotor's headroom; if the headroom is what limits yaw, the collective is lowered
 within its band to free it (yaw before thrust), but never below the point where rotor 3 sits at
-``F_max cos(alpha_max)`` (lower buys no yaw, the servo limit binds there). The result is never
-NaN: non-finite commands are refused with ValueError.
+``F_max cos(alpha_max)`` (lower buys no yaw, the servo limit binds there). Before all that,
+inputs beyond anything the airframe can make (collective outside 0..3 F_max, moments beyond the
+rotors' and tail's reach; roll and pitch scaled together) are brought into that box, so that
+huge but finite commands (1e52 N, up to the float maximum) saturate instead of overflowing.
+The result is never NaN: non-finite commands are refused with ValueError.
 """
 
 from __future__ import annotations
@@ -152,6 +155,29 @@ def allocate_kernel(col, lat, lon, ped, g, alpha_now, lag_frac, out):  # pragma:
     b = l * math.sin(math.pi / 3.0)
     fmax = kf * wmax * wmax
     sat = False
+    # 0) Inputs into the physically reachable box first (a diverging controller asks 1e52 N
+    # and more; squares and sums of such numbers overflow to inf - inf = NaN below). The
+    # box holds everything the rotors and tail can make, so a reachable command is untouched:
+    # collective 0..3 F_max, |L| <= b F_max, |M| <= (1.5 l + kq) F_max, |N| <= (l + 3 kq)
+    # F_max. Roll and pitch are scaled together (their direction is kept, as step 1 does).
+    if col < 0.0:
+        col = 0.0
+        sat = True
+    elif col > 3.0 * fmax:
+        col = 3.0 * fmax
+        sat = True
+    rp = max(abs(lat) / (b * fmax), abs(lon) / ((1.5 * l + kq) * fmax))
+    if rp > 1.0:
+        lat /= rp
+        lon /= rp
+        sat = True
+    nmax = (l + 3.0 * kq) * fmax
+    if ped > nmax:
+        ped = nmax
+        sat = True
+    elif ped < -nmax:
+        ped = -nmax
+        sat = True
     # The pitch equation sees the tail's reaction torque: M_eff = M + d3 kq F3s.
     f3s = _tail_side(col, lat, lon, ped, l, b, kq)
     meff = lon + D3 * kq * f3s

@@ -107,6 +107,50 @@ def test_never_nan_always_in_limits(cmd):
     assert abs(a.alpha_rad) <= GEO.servo_limit_rad + 1e-12
 
 
+HUGE = (1e52, 1e200, 1.7e308)  # a diverged ARST asked 1e52 N; up to the float maximum
+
+
+@pytest.mark.parametrize("mag", HUGE)
+@pytest.mark.parametrize("lag", [(0.0, 0.0), (0.4, 0.6)])
+def test_huge_finite_commands_saturate_instead_of_overflowing(mag, lag):
+    # every sign pattern of (Col, Lat, Lon, Ped) at this magnitude: rotor speeds and tail angle
+    # finite and within limits, and the delivered wrench is what those commands make
+    for signs in np.ndindex(3, 3, 3, 3):
+        cmd = [(k - 1) * mag for k in signs]
+        a = allocate(*cmd, GEO, alpha_now_rad=lag[0], lag_frac=lag[1])
+        assert np.all(np.isfinite(a.w_ref_rad_s)) and math.isfinite(a.alpha_rad), cmd
+        assert np.all(a.w_ref_rad_s >= 0.0), cmd
+        assert np.all(a.w_ref_rad_s <= GEO.max_rotor_speed_rad_s * (1 + 1e-12)), cmd
+        assert abs(a.alpha_rad) <= GEO.servo_limit_rad + 1e-12, cmd
+        assert np.all(np.isfinite(a.delivered)), cmd
+        assert a.saturated or not any(cmd), cmd
+
+
+def test_huge_collective_still_keeps_the_attitude_moments_whole():
+    # priority survives the input box: roll/pitch first, thrust gives way
+    a = allocate(1e52, 0.3, -0.2, 0.0, GEO)
+    got = forces_and_moments(a.w_ref_rad_s, a.alpha_rad)
+    assert got[1] == pytest.approx(0.3, rel=1e-6) and got[2] == pytest.approx(-0.2, rel=1e-6)
+    assert got[0] == pytest.approx(a.delivered[0]) and got[0] <= 3 * GEO.max_thrust_n
+
+
+def test_huge_roll_and_pitch_keep_their_direction():
+    # scaled together in the box as in step 1: L:M = 2:1 asked, about 2:1 delivered
+    a = allocate(MASS * G, 2e52, 1e52, 0.0, GEO)
+    got = forces_and_moments(a.w_ref_rad_s, a.alpha_rad)
+    assert got[1] > 0 and got[2] > 0
+    assert got[1] / got[2] == pytest.approx(2.0, rel=0.1)
+
+
+def test_a_reachable_command_is_not_touched_by_the_input_box():
+    # the largest roll moment the rotors make (F1 = F_max, F2 = 0) at a collective that holds it
+    fmax = GEO.max_thrust_n
+    b = GEO.arm_length_m * math.sin(math.pi / 3)
+    a = allocate(1.5 * fmax, 0.999 * b * fmax, 0.0, 0.0, GEO)
+    got = forces_and_moments(a.w_ref_rad_s, a.alpha_rad)
+    assert got[1] == pytest.approx(0.999 * b * fmax, rel=1e-6)
+
+
 def test_non_finite_command_refused():
     with pytest.raises(ValueError, match="not finite"):
         allocate(float("nan"), 0, 0, 0, GEO)
