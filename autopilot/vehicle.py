@@ -46,6 +46,16 @@ FORCE_MAGIC = (21196.0, 2989.0)  # PX4 and ArduPilot "force" values of ARM_DISAR
 LANDED_ALT_M = 0.25  # estimate below this height with little vertical speed = on the ground
 LANDED_CLIMB_M_S = 0.3
 LANDED_CONFIRM_S = 0.5
+IDLE_FRACTION = 0.3  # commanded thrust below this share of hover weight = idle (no adaptation)
+# Loss of control (docs/MAVLINK.md "Loss of control"): the controller's commands beyond
+# LOC_CMD_FACTOR times what the airframe can make for LOC_CMD_CONFIRM_S, or roll or pitch
+# beyond MPC_TILTMAX_AIR (the largest target any source may give) + LOC_TILT_MARGIN_DEG for
+# LOC_ATT_CONFIRM_S; checked from LOC_GRACE_S after arming or the last recovery.
+LOC_CMD_FACTOR = 1.5
+LOC_CMD_CONFIRM_S = 0.05
+LOC_TILT_MARGIN_DEG = 25.0
+LOC_ATT_CONFIRM_S = 0.3
+LOC_GRACE_S = 1.0
 ALT_LEAD_M = 1.0  # ALTCTL: largest distance between the altitude target and the vehicle
 
 
@@ -140,9 +150,14 @@ class Vehicle:
         self._armed_at = 0.0
         self._took_off = False
         self._alt_sp: float | None = None
-        self._yaw_sp = 0.0
+        self._yaw_slew: float | None = None  # OFFBOARD yaw target after the slew limit [rad]
         self._last_prearm: list[str] = []
         self._position_valid = True
+        self._adapt_locked = False  # True after a loss-of-control recovery, until disarmed
+        self._loc_cmd_s = 0.0  # how long the commands have been beyond reach [s]
+        self._loc_att_s = 0.0  # how long the tilt has been beyond its bound [s]
+        self._loc_since = 0.0  # detection runs from LOC_GRACE_S after this time [s]
+        self.loss_of_control_count = 0
         self.ts_s = float(ts_s)
         self._install_param_hooks()
         self.rebuild_controller()
@@ -229,12 +244,29 @@ class Vehicle:
                 -est.position_ned_m[2],
                 -est.velocity_ned_m_s[2],
             )
+            # Adapt only in flight: on its legs or at idle thrust the plant is not the flying
+            # vehicle, and what RLS / the MIT rule learn there detunes (ARST: destabilises)
+            # the controller for take-off (docs/CONTROL.md, notes for the runtime).
+            idle = self.thrust_cmd_n < IDLE_FRACTION * self.hover_thrust_n
+            fc.freeze_adaptation(self.landed_state != IN_AIR or idle or self._adapt_locked)
             try:
                 act = fc.step(meas, sp)
             except ValueError as exc:
-                self._emergency_disarm(f"controller refused its input: {exc}")
-                self.sim.step(self._idle, 0.0, self.ts_s)
-                return
+                act = None
+                if _finite_measurement(meas):
+                    # the measurement is fine, so the controller itself went non-finite: recover
+                    # like any other loss of control and give the nominal design one sample
+                    self._recover(meas, f"controller output not finite ({exc})"[:120])
+                    try:
+                        act = self.fc.step(meas, self.setpoint)
+                    except ValueError:
+                        act = None
+                if act is None:
+                    self._emergency_disarm(f"controller refused its input: {exc}")
+                    self.sim.step(self._idle, 0.0, self.ts_s)
+                    return
+            else:
+                self._watch_control(meas, act)
             self.w_ref = act.w_ref_rad_s
             self.alpha_cmd = act.alpha_rad
             self.thrust_cmd_n = act.thrust_n
@@ -244,6 +276,79 @@ class Vehicle:
             self.alpha_cmd = 0.0
             self.thrust_cmd_n = 0.0
             self.sim.step(self._idle, 0.0, self.ts_s)
+
+    # -- loss of control -----------------------------------------------------------------------
+    def _reach(self) -> tuple[float, float, float, float]:
+        """What the airframe can make at most: total thrust [N] and |L|, |M|, |N| [N m] (the
+        allocation's input box, autopilot/control/allocation.py)."""
+        g = self.geometry
+        fmax = g.max_thrust_n
+        kq = g.km / g.kf
+        l = g.arm_length_m
+        b = l * math.sin(math.pi / 3.0)
+        return 3.0 * fmax, b * fmax, (1.5 * l + kq) * fmax, (l + 3.0 * kq) * fmax
+
+    def _watch_control(self, meas: Measurement, act) -> None:
+        """Detect a diverging controller or a vehicle out of control, and recover.
+
+        Commands: the collective or a moment beyond LOC_CMD_FACTOR times what the airframe can
+        make (or non-finite) for LOC_CMD_CONFIRM_S (F-Hybrid stayed below 0.85 of it in every
+        golden flight; a diverging ARST passes 1.5 a second before it tumbles). Attitude: roll
+        or pitch beyond MPC_TILTMAX_AIR + LOC_TILT_MARGIN_DEG (no target may ask that) for
+        LOC_ATT_CONFIRM_S. Both only from LOC_GRACE_S after arming or the last recovery. Time
+        is counted in control samples (simulated time): one seed, the same detection tick."""
+        if self.time_s - self._loc_since < LOC_GRACE_S:
+            self._loc_cmd_s = self._loc_att_s = 0.0
+            return
+        reach = self._reach()
+        k = LOC_CMD_FACTOR
+        col = act.thrust_n
+        tq = act.torque_nm
+        wild = not (-k * reach[0] <= col <= k * reach[0])
+        for i in range(3):
+            if not abs(tq[i]) <= k * reach[i + 1]:  # also true for NaN
+                wild = True
+        self._loc_cmd_s = self._loc_cmd_s + self.ts_s if wild else 0.0
+        e = meas.euler_rad
+        tilt = max(abs(e[0]), abs(e[1]))
+        bound = math.radians(self.store.values["MPC_TILTMAX_AIR"] + LOC_TILT_MARGIN_DEG)
+        self._loc_att_s = self._loc_att_s + self.ts_s if tilt > bound else 0.0
+        if self._loc_cmd_s >= LOC_CMD_CONFIRM_S - 1e-9:
+            self._recover(
+                meas,
+                f"commands beyond reach (thrust {col:.3g} N, torque "
+                f"{max(abs(float(x)) for x in tq):.3g} N m)",
+            )
+        elif self._loc_att_s >= LOC_ATT_CONFIRM_S - 1e-9:
+            self._recover(meas, f"tilt {math.degrees(tilt):.0f} deg")
+
+    def _recover(self, meas: Measurement, why: str) -> None:
+        """Loss of control: say so (CRITICAL), replace the controller by its nominal design
+        with adaptation off until disarmed, and hold level at the current height in ALTCTL
+        (the sticks, if any, fly it from there; centred they hold level and height)."""
+        self.loss_of_control_count += 1
+        self._loc_since = self.time_s
+        self._loc_cmd_s = self._loc_att_s = 0.0
+        self._adapt_locked = True
+        old = self.fc
+        if not self.rebuild_controller():
+            self.fc = old  # keep the running one (rebuild_controller already said why)
+        h = float(meas.altitude_m)
+        level = Setpoint((0.0, 0.0, float(meas.euler_rad[2])), h, None, None)
+        self.fc.reset(meas, level)
+        self.fc.freeze_adaptation(True)
+        self.setpoint = level
+        self.notify(
+            CRITICAL,
+            f"loss of control: {why}; {self.controller_name} reset to its nominal design, "
+            "adaptation off, holding level in ALTCTL"[:200],
+        )
+        self.failsafe = "loss of control"
+        if self.mode != md.ALTCTL:
+            # not AUTO.LAND: its position hold asks up to MPC_TILTMAX_AIR at once to win back
+            # the drift of the excursion, the opposite of calming a vehicle that just lost it
+            self._enter_mode(md.ALTCTL)
+        self._alt_sp = h
 
     def _mode_setpoint(self, est: Estimate) -> Setpoint:
         mode = self.mode
@@ -294,10 +399,21 @@ class Vehicle:
         s = self.store.values
         o = self.offboard
         lim = math.radians(s["MPC_TILTMAX_AIR"])
+        yaw_max = math.radians(s["MPC_MAN_Y_MAX"])
         if o.attitude_given:
             phi, theta, psi = o.euler_rad
             yaw_rate = None
+            # The yaw target moves at most MPC_MAN_Y_MAX (the short way), as PX4 limits yaw
+            # rate (MC_YAWRATE_MAX): a heading step of tens of degrees (e.g. psi = 0 sent
+            # while heading 54 deg) saturates the tail servo for a quarter second, and on the
+            # paper preset that saturation tumbled the vehicle (roll -146 deg).
+            prev = self._yaw_slew if self._yaw_slew is not None else float(est.euler_rad[2])
+            step = yaw_max * self.ts_s
+            d = math.remainder(float(psi) - prev, 2.0 * math.pi)
+            psi = math.remainder(prev + min(max(d, -step), step), 2.0 * math.pi)
+            self._yaw_slew = psi
         else:
+            self._yaw_slew = None
             # rates only: integrate them into the attitude target (body ~ Euler rates near level)
             p, q, r = (0.0 if v is None else v for v in o.body_rates_rad_s)
             phi = self.setpoint.euler_rad[0] + p * self.ts_s
@@ -306,6 +422,9 @@ class Vehicle:
             yaw_rate = r
         if o.attitude_given and o.body_rates_rad_s[2] is not None:
             yaw_rate = o.body_rates_rad_s[2]
+            self._yaw_slew = None
+        if yaw_rate is not None:
+            yaw_rate = min(max(yaw_rate, -yaw_max), yaw_max)
         phi = min(max(phi, -lim), lim)
         theta = min(max(theta, -lim), lim)
         if o.thrust is None:
@@ -419,6 +538,8 @@ class Vehicle:
                 return Result(DENIED, "arming refused: not on the ground (force to override)")
         self.armed = True
         self._armed_at = self.time_s
+        self._loc_since = self.time_s
+        self._loc_cmd_s = self._loc_att_s = 0.0
         self._took_off = self.landed_state != ON_GROUND
         self._alt_sp = None
         e = self.est
@@ -441,11 +562,13 @@ class Vehicle:
     def _disarm(self, text: str) -> None:
         self.armed = False
         self._took_off = False
+        self._adapt_locked = False
         self.failsafe = ""
         self.notify(INFO, text)
 
     def _emergency_disarm(self, text: str) -> None:
         self.armed = False
+        self._adapt_locked = False
         self.notify(CRITICAL, f"emergency disarm: {text}"[:200])
 
     def set_mode(self, mode: FlightMode) -> Result:
@@ -470,6 +593,7 @@ class Vehicle:
     def _enter_mode(self, mode: FlightMode) -> None:
         self.mode = mode
         self._alt_sp = None
+        self._yaw_slew = None
         if self.navigator is not None and self.navigator.handles(mode):
             self.navigator.enter(mode, self)
         self.notify(INFO, f"mode {mode.name}")
@@ -484,6 +608,11 @@ class Vehicle:
 
     def set_manual_input(self, m: ManualInput) -> None:
         self.manual = m
+
+
+def _finite_measurement(m: Measurement) -> bool:
+    vals = (*m.euler_rad, *m.omega_body_rad_s, m.altitude_m, m.climb_m_s)
+    return all(math.isfinite(float(x)) for x in vals)
 
 
 def _without_gps(s):
