@@ -142,6 +142,20 @@ def test_huge_roll_and_pitch_keep_their_direction():
     assert got[1] / got[2] == pytest.approx(2.0, rel=0.1)
 
 
+@pytest.mark.parametrize("col", [30.0, 100.0, 1e3, -20.0])
+def test_an_unreachable_collective_leaks_no_pitch_or_yaw(col):
+    # The tail coupling (F3s depends on the collective) used to be evaluated with the
+    # collective as asked: 1000 N with (L, M, N) = (0.2, 0.1, 0) delivered (0.09, -1.25,
+    # 0.31) N m on the paper airframe. Now the moments come whole, the collective gives way.
+    from simulator import load_params
+
+    g = Geometry.from_sim_params(load_params("paper"))
+    a = allocate(col, 0.2, 0.1, 0.0, g)
+    got = forces_and_moments(a.w_ref_rad_s, a.alpha_rad, g)
+    np.testing.assert_allclose(got[1:], [0.2, 0.1, 0.0], atol=1e-9)
+    assert a.saturated and 0.0 <= got[0] <= 3 * g.max_thrust_n
+
+
 def test_a_reachable_command_is_not_touched_by_the_input_box():
     # the largest roll moment the rotors make (F1 = F_max, F2 = 0) at a collective that holds it
     fmax = GEO.max_thrust_n

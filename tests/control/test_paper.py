@@ -107,13 +107,21 @@ def test_realistic_100hz_meets_the_claim_and_beats_arst(results):
         assert fh["settling_s"] < ar["settling_s"], ax
 
 
-def test_robust_fhybrid_stays_bounded_where_arst_diverges(results):
+def test_robust_fhybrid_stays_bounded_where_arst_saturates(results):
+    # Since the allocation brings unreachable commands into its box before splitting them
+    # (an unreachable collective used to leak spurious pitch and yaw moments through the tail
+    # coupling), ARST no longer crashes here (it did at 3.56 s): it saturates the allocation
+    # three quarters of the time and its disturbance peaks are 4.6x (roll), 30x (pitch) and
+    # 8.7x (yaw) F-Hybrid's, which never saturates.
     recs = results[2]
     for ax in ("phi", "theta", "psi"):
         fh, ar = recs[("robust", "fhybrid", ax)], recs[("robust", "arst", ax)]
         assert fh["peak_abs"] < 5.0 and fh["disturbance_peak"] < 2.0
-        assert ar["disturbance_peak"] > 10 * fh["disturbance_peak"]
+        assert ar["disturbance_peak"] > 4 * fh["disturbance_peak"]
         assert fh["itae"] < ar["itae"]
+        assert fh["saturated_pct"] < 1.0 and ar["saturated_pct"] > 50.0
+    fh, ar = recs[("robust", "fhybrid", "theta")], recs[("robust", "arst", "theta")]
+    assert ar["disturbance_peak"] > 20 * fh["disturbance_peak"]
     # within the 2.5 s before the disturbance F-Hybrid settles roll and yaw (to 2 %), the
     # adaptive RST none; neither settles pitch
     for ax in ("phi", "psi"):
