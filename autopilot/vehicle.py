@@ -56,6 +56,7 @@ LOC_CMD_CONFIRM_S = 0.05
 LOC_TILT_MARGIN_DEG = 25.0
 LOC_ATT_CONFIRM_S = 0.3
 LOC_GRACE_S = 1.0
+LOC_ROTOR_CONFIRM_S = 0.03  # a rotor slowing while commanded above: lost, not the controller
 ALT_LEAD_M = 1.0  # ALTCTL: largest distance between the altitude target and the vehicle
 
 
@@ -158,6 +159,9 @@ class Vehicle:
         self._loc_att_s = 0.0  # how long the tilt has been beyond its bound [s]
         self._loc_since = 0.0  # detection runs from LOC_GRACE_S after this time [s]
         self.loss_of_control_count = 0
+        self._w_seen: tuple[float, float, float] | None = None  # rotor speeds last sample
+        self._rotor_dead_s = [0.0, 0.0, 0.0]  # how long each rotor slowed below its command
+        self._rotor_lost = [False, False, False]  # until disarmed or seen responding again
         self.ts_s = float(ts_s)
         self._install_param_hooks()
         self.rebuild_controller()
@@ -313,6 +317,20 @@ class Vehicle:
         tilt = max(abs(e[0]), abs(e[1]))
         bound = math.radians(self.store.values["MPC_TILTMAX_AIR"] + LOC_TILT_MARGIN_DEG)
         self._loc_att_s = self._loc_att_s + self.ts_s if tilt > bound else 0.0
+        if wild or tilt > bound:
+            self._watch_rotors()  # ESC telemetry, only while something is wrong (4 us)
+        else:
+            self._w_seen = None
+            self._rotor_dead_s = [0.0, 0.0, 0.0]
+        due = (
+            self._loc_cmd_s >= LOC_CMD_CONFIRM_S - 1e-9
+            or self._loc_att_s >= LOC_ATT_CONFIRM_S - 1e-9
+        )
+        if due and (self.failsafe.startswith("motor") or any(self._rotor_lost)):
+            # A rotor far behind its command (ESC telemetry) is a lost actuator, not a lost
+            # controller: a new controller cannot help, the motor failsafe (autopilot/
+            # failsafe.py) reports it and lands. Wait for it instead of switching modes.
+            return
         if self._loc_cmd_s >= LOC_CMD_CONFIRM_S - 1e-9:
             self._recover(
                 meas,
@@ -321,6 +339,28 @@ class Vehicle:
             )
         elif self._loc_att_s >= LOC_ATT_CONFIRM_S - 1e-9:
             self._recover(meas, f"tilt {math.degrees(tilt):.0f} deg")
+
+    def _watch_rotors(self) -> None:
+        """While a loss of control is building up: is a rotor lost? (ESC telemetry.) A healthy
+        motor commanded well above its speed speeds up; one that slows down instead for
+        LOC_ROTOR_CONFIRM_S is lost, and stays so until it is seen speeding up toward its
+        command again (the failsafe's own test, w < cmd / 2 for 0.3 s, takes a windmilling
+        rotor a second or more)."""
+        w = self.sim.truth().rotor_speed_rad_s
+        prev = self._w_seen
+        margin = 0.1 * self.p.max_rotor_speed_rad_s
+        if prev is not None:
+            for i in range(3):
+                below = self.w_ref[i] - w[i] > margin
+                if below and w[i] < prev[i]:
+                    self._rotor_dead_s[i] += self.ts_s
+                    if self._rotor_dead_s[i] >= LOC_ROTOR_CONFIRM_S - 1e-9:
+                        self._rotor_lost[i] = True
+                else:
+                    self._rotor_dead_s[i] = 0.0
+                    if below and w[i] > prev[i]:
+                        self._rotor_lost[i] = False  # responding again
+        self._w_seen = tuple(float(x) for x in w)
 
     def _recover(self, meas: Measurement, why: str) -> None:
         """Loss of control: say so (CRITICAL), replace the controller by its nominal design
@@ -561,6 +601,7 @@ class Vehicle:
 
     def _disarm(self, text: str) -> None:
         self.armed = False
+        self._rotor_lost = [False, False, False]
         self._took_off = False
         self._adapt_locked = False
         self.failsafe = ""
@@ -568,6 +609,7 @@ class Vehicle:
 
     def _emergency_disarm(self, text: str) -> None:
         self.armed = False
+        self._rotor_lost = [False, False, False]
         self._adapt_locked = False
         self.notify(CRITICAL, f"emergency disarm: {text}"[:200])
 

@@ -223,3 +223,14 @@ def test_no_false_alarm_on_the_ground_or_in_full_stick_flight(controller):
         run(v, 1.0, sticks(v, 0.5, roll=roll))
     run(v, 1.0, sticks(v, 0.0))  # full descent
     assert critical(v) == [] and v.failsafe == "" and v.loss_of_control_count == 0
+
+
+def test_a_lost_motor_is_left_to_the_motor_failsafe_not_blamed_on_the_controller():
+    # the windmilling rotor slows while commanded at full speed: an actuator is gone, a new
+    # controller cannot help (the navigator's motor failsafe reports it and lands)
+    v = make_vehicle()
+    take_off(v)
+    v.store.set("SIM_MOT2_EFF", 0.0)
+    run(v, 1.5, sticks(v, 0.5))
+    assert critical(v) == [] and v.loss_of_control_count == 0
+    assert v._rotor_lost == [False, True, False]
