@@ -6,7 +6,7 @@ import time
 from collections.abc import Callable
 from typing import Any, ClassVar
 
-from textual.app import App
+from textual.app import App, ScreenStackError
 from textual.binding import Binding, BindingType
 
 from gcs_tui.link import MAV_AUTOPILOT_ARDUPILOTMEGA, MavClient, TransactionError
@@ -113,7 +113,10 @@ class GcsApp(App):
         """Redraw the active screen from the store, at most ``redraw_hz`` times a second."""
         wall = time.monotonic()  # pacing uses the wall clock even when ``clock`` is fixed
         version = self.store.version
-        screen = self.screen
+        try:
+            screen = self.screen
+        except ScreenStackError:
+            return  # shutting down: the interval can fire once more after the screens are gone
         if (
             version == self._last_version
             and screen is self._last_screen
