@@ -179,6 +179,7 @@ class Runtime:
             load=lambda: self.scheduler.load(),
             # only unpaced runs are capped: at --speedup X rates scale with X as in PX4 SITL
             wall=(lambda: self.scheduler.wall()) if self.cfg.speedup is None else None,
+            on_error=self.log,  # a failing stream is reported in the console log, as params are
         )
         install_vehicle_commands(self.commands, self.vehicle)
         r.services.extend([self.housekeeping, self.commands, self.params, self.offboard])
