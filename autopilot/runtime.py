@@ -15,6 +15,7 @@ commands with ``self.commands.register(MAV_CMD_..., handler)`` and streams with
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import math
 import os
@@ -309,10 +310,8 @@ class Runtime:
         if self.tlog is not None:
             self.tlog.close()
         for lk in self.links:
-            try:
+            with contextlib.suppress(OSError):  # a link that is already gone is closed enough
                 lk.close()
-            except OSError:
-                pass
         self.links = []
 
 

@@ -68,6 +68,23 @@ def _decoder():
     return mav
 
 
+def _time_to_ready(sock, mav, t0: float) -> tuple[float, float] | None:
+    """Seconds from ``t0`` to the first HEARTBEAT and to the first one past MAV_STATE_BOOT."""
+    first = None
+    while time.perf_counter() - t0 < 30:
+        r, _, _ = select.select([sock], [], [], 0.5)
+        if not r:
+            continue
+        for m in mav.parse_buffer(sock.recv(65535)) or []:
+            if m.get_type() != "HEARTBEAT":
+                continue
+            if first is None:
+                first = time.perf_counter() - t0
+            if m.system_status != 1:  # not MAV_STATE_BOOT: the loop is running
+                return first, time.perf_counter() - t0
+    return None
+
+
 def bench_startup(runs: int = 5) -> None:
     boot, ready = [], []
     for _ in range(runs):
@@ -75,27 +92,16 @@ def bench_startup(runs: int = 5) -> None:
         mav = _decoder()
         t0 = time.perf_counter()
         p = _spawn("--out", f"udp:127.0.0.1:{port}", "--duration", "30", "--quiet")
-        first = None
         try:
-            while time.perf_counter() - t0 < 30:
-                r, _, _ = select.select([sock], [], [], 0.5)
-                if not r:
-                    continue
-                for m in mav.parse_buffer(sock.recv(65535)) or []:
-                    if m.get_type() != "HEARTBEAT":
-                        continue
-                    if first is None:
-                        first = time.perf_counter() - t0
-                    if m.system_status != 1:  # not MAV_STATE_BOOT: the loop is running
-                        boot.append(first)
-                        ready.append(time.perf_counter() - t0)
-                        raise StopIteration
-        except StopIteration:
-            pass
+            times = _time_to_ready(sock, mav, t0)
         finally:
             p.terminate()
             p.wait()
             sock.close()
+        if times is None:
+            sys.exit("trirotor-sitl sent no ready HEARTBEAT within 30 s")
+        boot.append(times[0])
+        ready.append(times[1])
     print(
         f"start -> first HEARTBEAT (boot)   median {statistics.median(boot):.3f} s "
         f"(min {min(boot):.3f}, max {max(boot):.3f}, {runs} runs)"

@@ -82,6 +82,7 @@ ALL_MODES: tuple[FlightMode, ...] = (
 _BY_NAME = {m.name: m for m in (*ALL_MODES, ACRO, AUTO_READY)}
 _BY_CODE = {(m.main, m.sub): m for m in (*ALL_MODES, ACRO, AUTO_READY)}
 
+
 def encode_custom_mode(main: int, sub: int = 0) -> int:
     """PX4 ``custom_mode``: ``main << 16 | sub << 24``."""
     return ((int(main) & 0xFF) << 16) | ((int(sub) & 0xFF) << 24)

@@ -107,7 +107,7 @@ async def test_mavsdk_health_telemetry_arm_and_offboard_roll(sitl_factory):
         await asyncio.sleep(2.0)  # 4 s of simulated time to settle
         conn.recv_match(type="ATTITUDE", blocking=True, timeout=2)
         while conn.recv_match(blocking=False) is not None:
-            pass  # start from fresh samples
+            continue  # start from fresh samples
         window = await asyncio.to_thread(attitude_window, conn, 2.0)
         rolls = [r for r, _ in window]
         assert min(rolls) > 9.0 and max(rolls) < 11.0, (min(rolls), max(rolls))

@@ -122,7 +122,7 @@ def test_message_interval_in_simulated_time_and_one_shot_requests(sitl):
     assert (mi.message_id, mi.interval_us) == (M.MAVLINK_MSG_ID_ATTITUDE, 4000)
     first = conn.recv_match(type="ATTITUDE", blocking=True, timeout=2).time_boot_ms
     while conn.recv_match(type="ATTITUDE", blocking=True, timeout=2).time_boot_ms < first + 200:
-        pass  # drain what was sent at the old rate
+        continue  # drain what was sent at the old rate
     stamps = []
     while len(stamps) < 500:
         m = conn.recv_match(type="ATTITUDE", blocking=True, timeout=2)
