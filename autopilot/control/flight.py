@@ -140,6 +140,22 @@ def _finish_sample(u, fp, fs, g, y, tq, out, res, p, q, r, bypass, thrust_cmd): 
     res[R_SAT] = out[4]
 
 
+@numba.njit(cache=True, inline="always")
+def _stage_inputs(w, y0, y1, y2, y3, uc0, uc1, uc2, uc3):  # pragma: no cover - compiled
+    """Write the measurement and reference into the work array; returns their views."""
+    y = w[W_Y : W_Y + 4]
+    uc = w[W_UC : W_UC + 4]
+    y[0] = y0
+    y[1] = y1
+    y[2] = y2
+    y[3] = y3
+    uc[0] = uc0
+    uc[1] = uc1
+    uc[2] = uc2
+    uc[3] = uc3
+    return y, uc
+
+
 @numba.njit(cache=True)
 def _sample_fhybrid(
     cp,
@@ -168,16 +184,7 @@ def _sample_fhybrid(
     compiled call. ``cargs`` = (e0, e_step, d0, d_step, ts, alpha_n, radius, fuzzy_on) of
     fhybrid_step; ``w``: the work array (W_*). Returns False (nothing changed) if the
     controller refuses its input."""
-    y = w[W_Y : W_Y + 4]
-    uc = w[W_UC : W_UC + 4]
-    y[0] = y0
-    y[1] = y1
-    y[2] = y2
-    y[3] = y3
-    uc[0] = uc0
-    uc[1] = uc1
-    uc[2] = uc2
-    uc[3] = uc3
+    y, uc = _stage_inputs(w, y0, y1, y2, y3, uc0, uc1, uc2, uc3)
     ok = K.fhybrid_step(
         cp, x, y, uc, gains, cargs[0], cargs[1], cargs[2], cargs[3], cargs[4], cargs[5],
         cargs[6], cargs[7] > 0.5, gain, u,
@@ -214,16 +221,7 @@ def _sample_arst(
 ):  # pragma: no cover - compiled
     """One FlightControl sample with the ARST controller (kernels.arst_step); ``cargs`` =
     (lam, dead_zone, trace_max, structured); ``gains`` is unused (F-Hybrid's fuzzy table)."""
-    y = w[W_Y : W_Y + 4]
-    uc = w[W_UC : W_UC + 4]
-    y[0] = y0
-    y[1] = y1
-    y[2] = y2
-    y[3] = y3
-    uc[0] = uc0
-    uc[1] = uc1
-    uc[2] = uc2
-    uc[3] = uc3
+    y, uc = _stage_inputs(w, y0, y1, y2, y3, uc0, uc1, uc2, uc3)
     if not K.arst_step(cp, x, y, uc, cargs[0], cargs[1], cargs[2], cargs[3] > 0.5, adapt, u):
         return False
     _finish_work(u, w, res, p, q, r, bypass, thrust_cmd)
