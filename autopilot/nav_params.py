@@ -7,13 +7,11 @@ and the controller's numba kernels load only after the first HEARTBEAT is out).
 
 from __future__ import annotations
 
-from autopilot.parameters import ParamDef, ParamStore
+import functools
 
+from autopilot.parameters import ParamDef, ParamStore, param_def
 
-def _p(name, default, lo, hi, units, desc, integer=False, choices=()):
-    return ParamDef(
-        name, float(default), float(lo), float(hi), units, desc, integer, "nav", choices
-    )
+_p = functools.partial(param_def, group="nav")
 
 
 #: Parameters the navigator and guidance read (registered in the vehicle's ParamStore).

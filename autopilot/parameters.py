@@ -61,8 +61,14 @@ class ParamDef:
         return None
 
 
-def _p(name, default, lo, hi, units, desc, integer=False, choices=()):
-    return ParamDef(name, float(default), float(lo), float(hi), units, desc, integer, "", choices)
+def param_def(name, default, lo, hi, units, desc, integer=False, choices=(), group=""):
+    """A ParamDef from plain numbers (the tables below and in autopilot/nav_params.py)."""
+    return ParamDef(
+        name, float(default), float(lo), float(hi), units, desc, integer, group, choices
+    )
+
+
+_p = param_def
 
 
 _ONOFF = ((0, "off"), (1, "on"))
