@@ -7,6 +7,7 @@ pure discrete-time systems: no clock, no I/O; ``step`` is one sample of ``Contro
 
 from __future__ import annotations
 
+import abc
 import math
 from typing import Protocol
 
@@ -45,7 +46,34 @@ def _vec4(v, what: str) -> np.ndarray:
     return a
 
 
-class FHybridController:
+class _ChannelBank(abc.ABC):
+    """What both controllers share: one state row per channel, reset from rest."""
+
+    design: ControlDesign
+    _x: np.ndarray
+
+    def reset(self, y0, uc0=None) -> None:
+        """Start every channel from rest at ``y0`` (histories held at y = y0, u = 0,
+        uc = uc0, default 0)."""
+        y0 = _vec4(y0, "y0")
+        uc0 = np.zeros(4) if uc0 is None else _vec4(uc0, "uc0")
+        for c in range(len(CHANNELS)):
+            self.reset_channel(c, float(y0[c]), float(uc0[c]))
+
+    def reset_channel(self, c: int, y0: float, uc0: float = 0.0) -> None:
+        """Reset channel ``c`` (index into CHANNELS) alone, as :meth:`reset` does."""
+        if not (math.isfinite(y0) and math.isfinite(uc0)):
+            raise ValueError(f"reset values must be finite, got y0={y0}, uc0={uc0}")
+        row = self._x[c]
+        row[:] = 0.0
+        self._reset_row(c, self.design.channels[c], row, y0, uc0)
+
+    @abc.abstractmethod
+    def _reset_row(self, c: int, ch, row: np.ndarray, y0: float, uc0: float) -> None:
+        """Fill the zeroed state ``row`` of channel ``c`` (design ``ch``) for a start at rest."""
+
+
+class FHybridController(_ChannelBank):
     """F-Hybrid: RST pole placement + normalised MIT-rule MRAC + Mamdani supervisor.
 
     ``theta = (r0, r1, s0, s1, s2, t0, t1)`` per channel starts at the nominal design and
@@ -104,21 +132,8 @@ class FHybridController:
         self._gain = design.adapt_gain
         self.reset(np.zeros(n))
 
-    def reset(self, y0, uc0=None) -> None:
-        """Start from rest at ``y0``: histories held at y = y0, u = 0, uc = uc0 (default 0);
-        filters at the matching equilibrium."""
-        y0 = _vec4(y0, "y0")
-        uc0 = np.zeros(4) if uc0 is None else _vec4(uc0, "uc0")
-        for c in range(len(CHANNELS)):
-            self.reset_channel(c, float(y0[c]), float(uc0[c]))
-
-    def reset_channel(self, c: int, y0: float, uc0: float = 0.0) -> None:
-        """Reset channel ``c`` (index into CHANNELS) alone, as :meth:`reset` does."""
-        if not (math.isfinite(y0) and math.isfinite(uc0)):
-            raise ValueError(f"reset values must be finite, got y0={y0}, uc0={uc0}")
-        ch = self.design.channels[c]
-        row = self._x[c]
-        row[:] = 0.0
+    def _reset_row(self, c: int, ch, row: np.ndarray, y0: float, uc0: float) -> None:
+        """Histories held at y = y0, u = 0, uc = uc0; filters at the matching equilibrium."""
         org = y0 if ORIGIN_AT_RESET[ch.name] else 0.0
         row[K.FX_ORG] = org
         row[K.FX_TH : K.FX_TH + 7] = ch.theta
@@ -175,7 +190,7 @@ class FHybridController:
         return self._x[:, K.FX_TH : K.FX_TH + 7].copy()
 
 
-class ARSTController:
+class ARSTController(_ChannelBank):
     """Adaptive RST of ref [20] as an indirect self-tuning regulator (CONTROL_SPEC §3).
 
     RLS (forgetting, dead zone, trace cap) estimates ``A, B`` of every channel from the same
@@ -208,20 +223,8 @@ class ARSTController:
         self.frozen = False
         self.reset(np.zeros(n))
 
-    def reset(self, y0, uc0=None) -> None:
-        """Start from rest at ``y0`` with the design model as the first estimate, P = P0 I."""
-        y0 = _vec4(y0, "y0")
-        uc0 = np.zeros(4) if uc0 is None else _vec4(uc0, "uc0")
-        for c in range(len(CHANNELS)):
-            self.reset_channel(c, float(y0[c]), float(uc0[c]))
-
-    def reset_channel(self, c: int, y0: float, uc0: float = 0.0) -> None:
-        """Reset channel ``c`` (index into CHANNELS) alone, as :meth:`reset` does."""
-        if not (math.isfinite(y0) and math.isfinite(uc0)):
-            raise ValueError(f"reset values must be finite, got y0={y0}, uc0={uc0}")
-        ch = self.design.channels[c]
-        row = self._x[c]
-        row[:] = 0.0
+    def _reset_row(self, c: int, ch, row: np.ndarray, y0: float, uc0: float) -> None:
+        """The design model as the first estimate, P = P0 I; histories held at y0, uc0."""
         row[K.AX_TH : K.AX_TH + 3] = ch.A[1:]
         row[K.AX_TH + 3 : K.AX_TH + 6] = ch.B
         p0 = np.zeros((6, 6))
