@@ -354,10 +354,14 @@ class ParamStore:
         return warnings
 
     def save(self, path: Path | None = None) -> None:
-        """Write the non-default values atomically to ``path`` (or the loaded path)."""
-        path = Path(path or self.path or "")
-        if not str(path):
+        """Write the non-default values atomically to ``path`` (or the loaded path).
+
+        A store with no file (no ``--params``) keeps its values in memory only: nothing to do.
+        """
+        target = path if path is not None else self.path
+        if target is None:
             return
+        path = Path(target)
         import tomli_w
 
         table: dict[str, object] = dict(sorted(self._foreign.items()))

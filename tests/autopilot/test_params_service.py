@@ -102,3 +102,19 @@ def test_a_failed_save_is_reported_and_the_value_stays_in_force(router, peer, tm
     svc.tick(0.01)
     assert svc.save_errors == 1 and store["SIM_WIND_E"] == 1.5
     assert any("not saved" in t.text for t in router.sent("STATUSTEXT"))
+
+
+def test_without_a_params_file_a_set_is_kept_in_memory_with_no_error(
+    router, peer, tmp_path, monkeypatch
+):
+    # No --params: the store has no path. Saving must be a no-op, not an attempt to replace
+    # the current directory (it used to broadcast "params not saved: [Errno 16] ... -> '.'").
+    monkeypatch.chdir(tmp_path)
+    store, svc = _svc(router)
+    assert store.path is None
+    svc.handle(client_msg(M.MAVLink_param_set_message(1, 1, b"SIM_WIND_E", 1.5, 9)), peer)
+    svc.tick(0.01)
+    svc.flush()
+    assert svc.save_errors == 0 and store["SIM_WIND_E"] == 1.5
+    assert not router.sent("STATUSTEXT")
+    assert list(tmp_path.iterdir()) == []  # no stray temporary files either
