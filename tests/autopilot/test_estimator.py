@@ -224,7 +224,7 @@ def test_bad_gains_are_refused():
 def test_paper_scenario_through_noise_free_sensors_ends_on_the_exact_state_figures():
     # Started converged (the scenario begins in flight), noise-free sensors: the estimate is
     # the truth to within the claim's e_ss, so the run ends where the exact-state run ends.
-    from autopilot.paper import SCENARIOS, simulate
+    from research.paper import SCENARIOS, simulate
 
     r = simulate(SCENARIOS["paper_sensors"](), "fhybrid")
     for s in ("phi", "theta", "psi"):

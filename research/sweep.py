@@ -5,7 +5,7 @@ disturbance torque), all seeded from one integer, and flown with both controller
 on the *nominal* preset, on the batch simulator (simulator.batch.BatchSimulation: every
 vehicle runs the single-vehicle kernel). The report gives, per controller, how many vehicles
 stayed up and settled, and the spread of settling time, overshoot and steady-state error per
-attitude axis (metric definitions: autopilot.paper.signal_metrics).
+attitude axis (metric definitions: research.paper.signal_metrics).
 
     trirotor-sweep --n 64 --preset paper --seed 1 --out sweep/
 """
@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from autopilot.control import ControlDesign, FlightControl, Geometry, Measurement, Setpoint
-from autopilot.paper import CONTROLLERS, LABELS, _Progress, signal_metrics
+from research.paper import CONTROLLERS, LABELS, _Progress, signal_metrics
 
 AXES = ("phi", "theta", "psi")
 

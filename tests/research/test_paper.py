@@ -12,7 +12,7 @@ import json
 
 import pytest
 
-from autopilot import paper
+from research import paper
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from autopilot import sweep
+from research import sweep
 
 
 def test_same_seed_same_campaign(tmp_path):
@@ -42,7 +42,7 @@ def test_nominal_vehicle_settles():
     summ, per = sweep.summarise(flight)
     assert summ["crashed"] == 0 and summ["settled_all_axes"] == 1
     # the batch physics is the single-vehicle kernel: same roll response as trirotor-paper's
-    from autopilot import paper
+    from research import paper
 
     single = {
         r["signal"]: r
