@@ -76,6 +76,13 @@ def build_parser() -> argparse.ArgumentParser:
     a("--sim-params", metavar="FILE.toml", help="simulator parameter file (see simulator docs)")
     a("--quiet", action="store_true", default=None, help="no console log")
     a(
+        "--peer-timeout",
+        type=float,
+        metavar="S",
+        help="a client that sends nothing valid for S wall seconds stops getting telemetry "
+        "(default 30; --out targets and serial devices always get it)",
+    )
+    a(
         "--realtime",
         action="store_true",
         default=None,

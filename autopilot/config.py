@@ -47,6 +47,7 @@ class Config:
     initial_params: tuple[tuple[str, float], ...] = ()
     quiet: bool = False
     realtime: bool = False  # ask the OS for real-time (SCHED_FIFO) priority when paced
+    peer_timeout_s: float = 30.0  # a client silent this long (wall s) stops getting telemetry
 
     def links(self) -> list[LinkSpec]:
         """Every link with the ``--instance`` port offset (10 N) applied."""
@@ -110,6 +111,7 @@ _KEYS = {
     "sim_params",
     "quiet",
     "realtime",
+    "peer_timeout",
 }
 
 
@@ -174,6 +176,11 @@ def build_config(values: dict, base: Config | None = None) -> Config:
         kw["quiet"] = bool(values["quiet"])
     if values.get("realtime") is not None:
         kw["realtime"] = bool(values["realtime"])
+    if values.get("peer_timeout") is not None:
+        t = _number(values["peer_timeout"], "peer_timeout")
+        if not 1.0 <= t <= 86400.0:
+            raise ConfigError(f"peer-timeout must be 1..86400 seconds, got {t:g}")
+        kw["peer_timeout_s"] = t
     if values.get("_params"):
         items = []
         for k, v in values["_params"].items():

@@ -6,9 +6,12 @@ NaN, infinity, out-of-range, non-integral or refused-by-the-vehicle values never
 
 Persistence: the ``--params`` TOML file keeps the values that differ from their defaults
 (``[params]`` table). It is written atomically (temporary file, fsync, ``os.replace``, fsync of the
-directory), so a crash mid-write leaves either the old file or the new one, never half of one. A
-corrupt or invalid file is an error that names the file and the problem; it never silently
-resets the vehicle to defaults.
+directory), so a crash mid-write leaves either the old file or the new one, never half of one.
+Temporary files a killed process left behind are removed at the next load. A corrupt or invalid
+file is an error that names the file and the problem; it never silently resets the vehicle to
+defaults. :class:`DurableWriter` does the writing off the control loop's thread, one write for
+a whole burst of changes (group commit), and says which snapshot is on disk, so the protocol
+acknowledges a change only once it is durable (``autopilot/mavlink/params.py``).
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import math
 import os
 import struct
 import tempfile
+import threading
 import tomllib
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -324,8 +328,9 @@ class ParamStore:
         """
         path = Path(path)
         self.path = path
+        warnings = [f"{path}: {w}" for w in remove_stale_temp_files(path)]
         if not path.exists():
-            return []
+            return warnings
         try:
             raw = path.read_bytes()
         except OSError as exc:
@@ -338,7 +343,6 @@ class ParamStore:
         if not isinstance(table, dict):
             raise ParamsError(f"parameter file {path}: [params] must be a table")
         staged: dict[str, float] = {}
-        warnings: list[str] = []
         for name, value in table.items():
             if name not in self._index:
                 self._foreign[name] = value
@@ -353,15 +357,8 @@ class ParamStore:
         self.values.update(staged)  # all or nothing: only after every entry checked out
         return warnings
 
-    def save(self, path: Path | None = None) -> None:
-        """Write the non-default values atomically to ``path`` (or the loaded path).
-
-        A store with no file (no ``--params``) keeps its values in memory only: nothing to do.
-        """
-        target = path if path is not None else self.path
-        if target is None:
-            return
-        path = Path(target)
+    def serialize(self) -> bytes:
+        """The parameter file's bytes for the current values (non-defaults + unknown names)."""
         import tomli_w
 
         table: dict[str, object] = dict(sorted(self._foreign.items()))
@@ -371,7 +368,27 @@ class ParamStore:
             "# Written atomically by the vehicle; edit while it is not running.\n"
             + tomli_w.dumps({"params": table})
         )
-        atomic_write(path, text.encode("utf-8"))
+        return text.encode("utf-8")
+
+    def save(self, path: Path | None = None) -> None:
+        """Write the non-default values atomically to ``path`` (or the loaded path).
+
+        A store with no file (no ``--params``) keeps its values in memory only: nothing to do.
+        """
+        target = path if path is not None else self.path
+        if target is None:
+            return
+        atomic_write(Path(target), self.serialize())
+
+    def restore(self, name: str, value: float) -> None:
+        """Put back a value that was in force before (a change that could not be stored),
+        bypassing the validators (it was valid then) and notifying the listeners."""
+        old = self.values[name]
+        self.values[name] = float(value)
+        if float(value) != old:
+            for prefix, fn in self._listeners:
+                if name.startswith(prefix):
+                    fn(name, float(value))
 
     # -- QGC cache hash ------------------------------------------------------------------------
     def hash_check(self) -> int:
@@ -388,13 +405,35 @@ class ParamStore:
         return crc
 
 
-def atomic_write(path: Path, data: bytes) -> None:
-    """Replace ``path`` with ``data`` so that readers see the old or the new file, never a mix."""
+def _temp_prefix(path: Path) -> str:
+    return f".{path.name}."
+
+
+def remove_stale_temp_files(path: Path) -> list[str]:
+    """Delete the temporary files an interrupted :func:`atomic_write` of ``path`` left (a kill
+    between mkstemp and rename); returns what was removed, for the log."""
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    removed = []
+    with contextlib.suppress(OSError):
+        for stale in directory.glob(f"{_temp_prefix(path)}*.tmp"):
+            with contextlib.suppress(OSError):
+                stale.unlink()
+                removed.append(f"removed {stale.name}, left by an interrupted write")
+    return removed
+
+
+def atomic_write(path: Path, data: bytes, mode: int | None = None) -> None:
+    """Replace ``path`` with ``data`` so that readers see the old or the new file, never a mix,
+    and the new one survives a crash or power loss once this returns (file and directory
+    fsync'd). ``mode`` sets the new file's permissions (a secret key: 0o600)."""
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
     directory.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    fd, tmp = tempfile.mkstemp(prefix=_temp_prefix(path), suffix=".tmp", dir=directory)
     try:
+        if mode is not None:
+            os.fchmod(fd, mode)
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
@@ -411,6 +450,75 @@ def atomic_write(path: Path, data: bytes) -> None:
             os.fsync(dfd)
         finally:
             os.close(dfd)
+
+
+class DurableWriter:
+    """Writes snapshots of a file in a background thread; ``durable`` says which is on disk.
+
+    ``submit(gen, data)`` hands over snapshot number ``gen`` (increasing) and returns at once;
+    the thread writes the newest snapshot it has (older ones waiting are skipped: a burst of
+    changes costs one write, not one per change) with :func:`atomic_write`. ``poll()`` returns
+    ``(durable_gen, failures)``: the newest snapshot known to be on disk, and the
+    ``(gen, error)`` of writes that failed since the last poll. The control loop never waits
+    for the disk; only :meth:`flush` (at shutdown) does.
+    """
+
+    def __init__(self, path: Path, write: Callable[[Path, bytes], None] = atomic_write) -> None:
+        self.path = Path(path)
+        self._write = write
+        self._cv = threading.Condition()
+        self._next: tuple[int, bytes] | None = None
+        self._busy = False
+        self._durable = 0
+        self._failures: list[tuple[int, Exception]] = []
+        self._stop = False
+        self.writes = 0
+        self._thread = threading.Thread(target=self._run, name="params-writer", daemon=True)
+        self._thread.start()
+
+    def submit(self, gen: int, data: bytes) -> None:
+        with self._cv:
+            self._next = (gen, data)
+            self._cv.notify()
+
+    def poll(self) -> tuple[int, list[tuple[int, Exception]]]:
+        with self._cv:
+            failures, self._failures = self._failures, []
+            return self._durable, failures
+
+    def flush(self, timeout_s: float = 10.0) -> bool:
+        """Wait until everything submitted is written (or failed); False on timeout."""
+        with self._cv:
+            return self._cv.wait_for(lambda: self._next is None and not self._busy, timeout_s)
+
+    def close(self, timeout_s: float = 10.0) -> None:
+        self.flush(timeout_s)
+        with self._cv:
+            self._stop = True
+            self._cv.notify()
+        self._thread.join(timeout_s)
+
+    def _run(self) -> None:
+        while True:
+            with self._cv:
+                self._cv.wait_for(lambda: self._next is not None or self._stop)
+                if self._next is None:
+                    return
+                (gen, data), self._next = self._next, None
+                self._busy = True
+            try:
+                self._write(self.path, data)
+                err = None
+            except Exception as exc:  # reported to the protocol, which undoes the change
+                err = exc
+            with self._cv:
+                self._busy = False
+                self.writes += 1
+                if err is None:
+                    self._durable = max(self._durable, gen)
+                else:
+                    self._failures.append((gen, err))
+                self._cv.notify_all()
 
 
 def param_table_markdown(defs: Iterable[ParamDef] = DEFAULT_DEFS) -> str:

@@ -100,15 +100,20 @@ class Runtime:
             except OSError as exc:
                 raise StartupError(str(exc)) from None
             hook = self.tlog.write
-        self.router = Router(self.links, sysid, 1, frame_hook=hook)
+        self.router = Router(
+            self.links, sysid, 1, frame_hook=hook, peer_timeout_s=cfg.peer_timeout_s
+        )
         self.router.on_error = self._handler_error
-        if cfg.signing_key is not None:
-            from autopilot.mavlink.signing import SigningError, load_key, setup_signing
+        from autopilot.mavlink.signing import SigningError, load_key, setup_signing
 
-            try:
-                setup_signing(self.router, load_key(cfg.signing_key), self._clock_us)
-            except SigningError as exc:
-                raise StartupError(str(exc)) from None
+        try:
+            key = None if cfg.signing_key is None else load_key(cfg.signing_key)
+            # always built: SETUP_SIGNING over a serial link can set a key later
+            self.signing = setup_signing(
+                self.router, key, self._clock_us, cfg.signing_key, log=self.log
+            )
+        except SigningError as exc:
+            raise StartupError(str(exc)) from None
         self._boot_heartbeat()
         self._build_vehicle()
         self._build_services()
@@ -183,7 +188,9 @@ class Runtime:
             on_error=self.log,  # a failing stream is reported in the console log, as params are
         )
         install_vehicle_commands(self.commands, self.vehicle)
-        r.services.extend([self.housekeeping, self.commands, self.params, self.offboard])
+        r.services.extend(
+            [self.signing, self.housekeeping, self.commands, self.params, self.offboard]
+        )
         # -- missions engineer (issue 5): MissionService, navigator, more commands go here --
         from autopilot.mavlink.nav_commands import install as install_missions
 
@@ -305,7 +312,7 @@ class Runtime:
     def close(self) -> None:
         """Flush parameters and the tlog, close links. Safe to call twice."""
         if getattr(self, "params", None) is not None:
-            self.params.flush()
+            self.params.close()  # waits for pending parameter writes (their echoes go out)
             self.params = None
         if self.tlog is not None:
             self.tlog.close()

@@ -5,6 +5,15 @@ telemetry, the missions navigator). A command nobody registered is answered
 MAV_RESULT_UNSUPPORTED at once. Unused parameters arrive as NaN from MAVSDK: handlers treat NaN
 as "not given".
 
+Parameters that are infinite are refused for every command (DENIED, naming the parameter):
+MAVLink marks an unused parameter with NaN, never with infinity, so an infinite value is a
+client bug and is never read as "not given".
+
+Rate limit: each peer may run ``rate_hz`` commands per second (bursts up to ``burst``). A
+command beyond that is dropped without an ACK (the client's retry is the back-pressure; an ACK
+would cost the vehicle as much as running it), counted in ``rate_limited``, and the peer is
+told once per second by a STATUSTEXT.
+
 Resends: clients retry when an ACK is lost (MAVSDK every 0.5 s, 3 times; QGC 3 times) and
 count the retry in COMMAND_LONG.confirmation. A retry (confirmation > 0, or an identical
 COMMAND_INT) equal to the last command from the same peer within ``dedupe_window_s`` gets the
@@ -18,7 +27,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from autopilot.mavlink.codec import M
-from autopilot.mavlink.router import Peer, Router
+from autopilot.mavlink.router import Peer, RateLimiter, Router
 
 ACCEPTED = M.MAV_RESULT_ACCEPTED
 TEMPORARILY_REJECTED = M.MAV_RESULT_TEMPORARILY_REJECTED
@@ -51,6 +60,16 @@ class Command:
         """True if parameter ``i`` is a real value (not NaN, as MAVSDK sends unused ones)."""
         return math.isfinite(self.params[i - 1])
 
+    def whole(self, i: int, lo: int, hi: int) -> int | None:
+        """Parameter ``i`` as an integer in ``lo..hi``, or None when it is not given, not a
+        whole number or out of range. Every float that becomes a wire integer (a message id,
+        a mode number) passes through here: ``int(1e12)`` would only fail later, when the
+        reply is packed into its int32/uint16 field, after the command already ran."""
+        v = self.params[i - 1]
+        if not math.isfinite(v) or v != int(v) or not lo <= v <= hi:
+            return None
+        return int(v)
+
     @property
     def is_int(self) -> bool:
         return self.frame is not None
@@ -70,8 +89,18 @@ class Result:
 Handler = Callable[[Command, Peer], "int | Result"]
 
 
+COMMAND_RATE_HZ = 100.0  # per peer; QGC's connect sequence peaks near 30 commands in 1 s
+COMMAND_BURST = 200
+
+
 class CommandService:
-    def __init__(self, router: Router, dedupe_window_s: float = 3.0) -> None:
+    def __init__(
+        self,
+        router: Router,
+        dedupe_window_s: float = 3.0,
+        rate_hz: float = COMMAND_RATE_HZ,
+        burst: int = COMMAND_BURST,
+    ) -> None:
         self.router = router
         self.handlers: dict[int, Handler] = {}
         self.dedupe_window_s = dedupe_window_s
@@ -79,6 +108,14 @@ class CommandService:
         self._now_s = 0.0
         self.executed = 0
         self.deduplicated = 0
+        self.rate_limited = 0
+        self.limiter = RateLimiter(rate_hz, burst, router.clock)
+        router.on_peer_expired.append(self.forget)
+
+    def forget(self, peer: Peer) -> None:
+        """``peer`` expired: drop its de-duplication entry and its rate-limit bucket."""
+        self._last.pop(peer, None)
+        self.limiter.forget(peer)
 
     def register(self, command: int, handler: Handler) -> None:
         """Make ``handler`` answer ``command`` (replaces a previous one: missions hook in here)."""
@@ -110,6 +147,15 @@ class CommandService:
             )
         else:
             return False
+        if not self.limiter.allow(peer):
+            self.rate_limited += 1
+            if self.limiter.should_warn(peer):
+                self.router.statustext(
+                    M.MAV_SEVERITY_WARNING,
+                    f"command rate above {self.limiter.rate_hz:g}/s: commands dropped",
+                    peer,
+                )
+            return True
         self.execute(cmd, peer)
         return True
 
@@ -130,8 +176,11 @@ class CommandService:
             self.deduplicated += 1
         else:
             handler = self.handlers.get(cmd.command)
+            infinite = [i for i in range(1, 8) if math.isinf(cmd.params[i - 1])]
             if handler is None:
                 res = Result(UNSUPPORTED)
+            elif infinite:
+                res = Result(DENIED, text=f"command {cmd.command}: param{infinite[0]} is infinite")
             else:
                 try:
                     out = handler(cmd, peer)
@@ -177,7 +226,9 @@ def install_vehicle_commands(commands: CommandService, vehicle) -> None:
     def do_set_mode(cmd: Command, peer: Peer) -> Result:
         if not cmd.given(1) or not cmd.given(2):
             return Result(DENIED, text="DO_SET_MODE: base mode and custom main mode needed")
-        base = int(cmd.p(1))
+        base = cmd.whole(1, 0, 255)  # MAV_MODE_FLAG bits: a uint8
+        if base is None:
+            return Result(DENIED, text=f"DO_SET_MODE: base mode {cmd.p(1):g} is not 0..255")
         if not base & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             return Result(DENIED, text="DO_SET_MODE: only PX4 custom modes are supported")
         main = cmd.p(2)

@@ -82,7 +82,7 @@ class Link(Protocol):
     datagram: bool
 
     def fileno(self) -> int: ...
-    def recv(self) -> list[tuple[bytes, Address]]: ...
+    def recv(self, limit: int = ...) -> list[tuple[bytes, Address]]: ...
     def send(self, data: bytes, address: Address) -> bool: ...
     def default_peers(self) -> list[Address]: ...
     def close(self) -> None: ...
@@ -100,10 +100,11 @@ class _UdpLink:
     def fileno(self) -> int:
         return self.sock.fileno()
 
-    def recv(self) -> list[tuple[bytes, Address]]:
+    def recv(self, limit: int = _MAX_RECV_PER_POLL) -> list[tuple[bytes, Address]]:
+        """Up to ``limit`` datagrams that are waiting (none: an empty list)."""
         out: list[tuple[bytes, Address]] = []
         recvfrom = self.sock.recvfrom
-        for _ in range(_MAX_RECV_PER_POLL):
+        for _ in range(limit):
             try:
                 data, addr = recvfrom(_MAX_DATAGRAM)
             except (BlockingIOError, InterruptedError):
@@ -191,7 +192,8 @@ class SerialLink:
     def fileno(self) -> int:
         return self.port.fileno()
 
-    def recv(self) -> list[tuple[bytes, Address]]:
+    def recv(self, limit: int = 1) -> list[tuple[bytes, Address]]:
+        """What the port holds now, as one chunk (``limit`` is for datagram links)."""
         try:
             n = self.port.in_waiting
             data = self.port.read(n or 1)

@@ -8,7 +8,14 @@
   An unknown name or index gets PARAM_ERROR right away instead of a client timeout.
 - PARAM_SET: validated by the store; acknowledged by the echoed PARAM_VALUE to every peer (the
   new value, or the unchanged one when refused, plus a STATUSTEXT saying why).
-- Changes are persisted (atomically) at the next tick, so a burst of sets writes once.
+- Acknowledged means durable: with a parameter file, the echo goes out only once the value is
+  on disk. A set takes effect at once; at the next 100 Hz tick the store's snapshot goes to a
+  :class:`~autopilot.parameters.DurableWriter` (its own thread: fsync never stalls the control
+  loop; one write covers a whole burst), and each echo waits for the snapshot that holds its
+  value. A refusal's echo (the value in force) waits the same way if that value is still on its
+  way to the disk. If the write fails, the changes it held are undone (the last stored values
+  are put back and echoed) and an ERROR STATUSTEXT says why: the client never sees a value
+  acknowledged that a restart would lose. Without a file the echo goes out at once.
 """
 
 from __future__ import annotations
@@ -20,7 +27,7 @@ from collections.abc import Callable
 
 from autopilot.mavlink.codec import M
 from autopilot.mavlink.router import Peer, Router
-from autopilot.parameters import ParamsError, ParamStore
+from autopilot.parameters import DurableWriter, ParamStore
 
 REAL32 = M.MAV_PARAM_TYPE_REAL32
 _INT_TYPES = {
@@ -41,10 +48,12 @@ def decode_wire_value(value: float, param_type: int) -> float:
     """The number a client meant: REAL32 as is; integer types bytewise (PX4/MAVSDK style),
     falling back to the plain float when the bytes give nonsense (ArduPilot-style clients)."""
     fmt = _INT_TYPES.get(param_type)
-    if fmt is None or not math.isfinite(value):
+    if fmt is None:
         return value
     raw = struct.pack("<f", value)
     as_int = struct.unpack(fmt, raw[: struct.calcsize(fmt)])[0]
+    if not math.isfinite(value):
+        return float(as_int)  # integer bytes that happen to spell NaN/inf as a float
     if value == round(value) and abs(as_int) > 2**24:
         return value  # a plain number in the float field (ArduPilot-style client)
     return float(as_int)
@@ -67,12 +76,25 @@ class ParamService:
         self._dirty = False
         self._on_error = on_error or (lambda text: None)
         self.save_errors = 0
+        # durability: snapshot numbers; echoes wait until their snapshot is on disk
+        self.writer: DurableWriter | None = None  # started with the first change to store
+        self._submitted = 0  # newest snapshot handed to the writer
+        self._durable = 0  # newest snapshot known to be on disk
+        self._echoes: deque[tuple[int, int, float]] = deque()  # (snapshot, index, value)
+        self._changed: dict[str, float] = {}  # name -> value before, since the last snapshot
+        self._in_flight: dict[int, dict[str, float]] = {}  # snapshot -> {name: value before}
+        self._stored = dict(store.values)  # values of the newest durable snapshot
+        router.on_peer_expired.append(self._forget)
+
+    def _forget(self, peer: Peer) -> None:
+        self._queues.pop(peer, None)
 
     # -- messages ------------------------------------------------------------------------------
-    def _value_msg(self, index: int) -> M.MAVLink_param_value_message:
+    def _value_msg(self, index: int, value: float | None = None) -> M.MAVLink_param_value_message:
         d = self.store.defs[index]
+        v = self.store.values[d.name] if value is None else value
         return M.MAVLink_param_value_message(
-            d.name.encode("ascii"), self.store.values[d.name], REAL32, len(self.store), index
+            d.name.encode("ascii"), v, REAL32, len(self.store), index
         )
 
     def handle(self, msg: M.MAVLink_message, peer: Peer) -> bool:
@@ -115,12 +137,31 @@ class ParamService:
             self.router.statustext(M.MAV_SEVERITY_WARNING, f"param set: no parameter {name}", peer)
             return
         value = decode_wire_value(float(msg.param_value), int(msg.param_type))
+        before = self.store.values[name]
         reason = self.store.set(name, value)
         if reason is not None:
             self.router.statustext(M.MAV_SEVERITY_WARNING, f"refused {reason}", peer)
-        else:
+        elif self.store.path is not None:
+            self._changed.setdefault(name, before)
             self._dirty = True
-        self.router.send(self._value_msg(index))  # the echo is the acknowledgement, to everyone
+        self._echo(index)
+
+    def _echo(self, index: int) -> None:
+        """Acknowledge the value of ``index`` now in force, to everyone, once it is durable."""
+        value = self.store.values[self.store.defs[index].name]
+        if self.store.path is None:
+            self.router.send(self._value_msg(index, value))
+            return
+        name = self.store.defs[index].name
+        pending = self._dirty and name in self._changed
+        if not pending and any(name in ch for ch in self._in_flight.values()):
+            need = max(g for g, ch in self._in_flight.items() if name in ch)
+        else:
+            need = self._submitted + 1 if pending else self._durable
+        if need <= self._durable:
+            self.router.send(self._value_msg(index, value))
+        else:
+            self._echoes.append((need, index, value))
 
     def _error(self, peer: Peer, name: str, index: int, code: int) -> None:
         self.router.send(
@@ -144,20 +185,66 @@ class ParamService:
                 if not q:
                     del self._queues[peer]
         if self._dirty:
-            self.flush()
+            self._submit()
+        if self.writer is not None:
+            self._collect()
 
-    def flush(self) -> None:
-        """Persist pending changes now (also called at shutdown)."""
-        if not self._dirty:
-            return
+    def _submit(self) -> None:
+        if self.writer is None:
+            self.writer = DurableWriter(self.store.path)
         self._dirty = False
-        try:
-            self.store.save()
-        except (OSError, ParamsError) as exc:
-            self.save_errors += 1
-            text = f"params not saved: {exc}"
-            self.router.statustext(M.MAV_SEVERITY_ERROR, text[:150])
-            self._on_error(text)
+        self._submitted += 1
+        self._in_flight[self._submitted] = self._changed
+        self._changed = {}
+        self.writer.submit(self._submitted, self.store.serialize())
+
+    def _collect(self) -> None:
+        """Release the echoes whose snapshot is on disk; undo what a failed write held."""
+        durable, failures = self.writer.poll()
+        for gen, exc in failures:
+            self._failed(gen, exc)
+        if durable > self._durable:
+            for gen in [g for g in self._in_flight if g <= durable]:
+                for name in self._in_flight.pop(gen):
+                    self._stored[name] = self.store.values[name]
+            self._durable = durable
+        send = self.router.send
+        while self._echoes and self._echoes[0][0] <= self._durable:
+            _, index, value = self._echoes.popleft()
+            send(self._value_msg(index, value))
+
+    def _failed(self, gen: int, exc: Exception) -> None:
+        """Snapshot ``gen`` did not reach the disk: put back the stored values of what it
+        changed (unless a later snapshot changes them again), echo them, say why."""
+        self.save_errors += 1
+        changed = self._in_flight.pop(gen, {})
+        later = set().union(*self._in_flight.values(), self._changed)
+        undone = []
+        for name in changed:
+            if name in later:
+                continue
+            self.store.restore(name, self._stored.get(name, self.store.values[name]))
+            undone.append(name)
+        self._echoes = deque(e for e in self._echoes if e[0] != gen)
+        for name in undone:
+            self.router.send(self._value_msg(self.store.index_of(name)))
+        text = f"params not saved, undone: {', '.join(undone) or 'nothing'} ({exc})"
+        self.router.statustext(M.MAV_SEVERITY_ERROR, text[:150])
+        self._on_error(text)
+
+    def flush(self, timeout_s: float = 10.0) -> None:
+        """Write pending changes and wait until they are on disk (at shutdown)."""
+        if self._dirty:
+            self._submit()
+        if self.writer is None:
+            return
+        self.writer.flush(timeout_s)
+        self._collect()
+
+    def close(self) -> None:
+        self.flush()
+        if self.writer is not None:
+            self.writer.close()
 
     @property
     def streaming(self) -> bool:

@@ -1,9 +1,23 @@
 """Peers and dispatch: every client is answered at its own address, on its own link.
 
 The router owns the links, one :class:`Encoder` per link (sequence numbers and signing are per
-link) and one :class:`Decoder` per peer. Received messages go to the services in order; the
-first whose ``handle(msg, peer)`` returns True consumes it. Services reply with
+link) and one :class:`Decoder` per source address. Received messages go to the services in
+order; the first whose ``handle(msg, peer)`` returns True consumes it. Services reply with
 ``router.send(msg, peer)`` (one peer) or ``router.send(msg)`` (every peer).
+
+Who is a peer (a telemetry destination):
+- the configured destinations (``--out`` targets, a serial device): always;
+- an address that sent a *valid* frame (well formed, for us or broadcast, and with signing:
+  correctly signed with a fresh timestamp). Garbage, frames refused by signing and our own
+  looped-back frames make nobody a peer; their decoder state is kept in a small bounded table
+  (``MAX_PENDING``) that also expires.
+- A peer that stays silent for ``peer_timeout_s`` of wall time expires (configured
+  destinations never do); services that keep per-peer state hear of it through
+  ``on_peer_expired``.
+
+Input is bounded: one ``poll`` handles at most ``input_budget_s`` of wall time worth of
+datagrams (read in small chunks), the rest waits in the socket for the next poll, so a flood
+can delay its own messages but never the control tick.
 
 Hook for the missions engineer: ``router.services.append(MissionService(...))``.
 """
@@ -11,6 +25,8 @@ Hook for the missions engineer: ``router.services.append(MissionService(...))``.
 from __future__ import annotations
 
 import math
+import time
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -20,6 +36,11 @@ from autopilot.mavlink.link import Address, Link
 
 MAV_TYPE_GCS = 6
 STATUSTEXT_MAX = 50  # characters per STATUSTEXT chunk
+PEER_TIMEOUT_S = 30.0  # wall seconds of silence after which a peer that is not configured expires
+MAX_PENDING = 64  # decoders kept for addresses that never sent a valid frame
+INPUT_BUDGET_S = 0.5e-3  # wall time one poll may spend on input
+RECV_CHUNK = 16  # datagrams read between two looks at the budget
+EXPIRE_EVERY_S = 1.0  # how often silent peers are looked for (wall time)
 
 
 class Service(Protocol):
@@ -36,9 +57,11 @@ class Peer:
     decoder: Decoder
     sysid: int = 0  # learned from its frames; 0 until heard
     compid: int = 0
-    last_heard_s: float = -math.inf
+    last_heard_s: float = -math.inf  # simulated time of its last valid frame
     is_gcs: bool = False  # it sent a HEARTBEAT with MAV_TYPE_GCS
     heard: bool = False
+    configured: bool = False  # an --out target or a serial device: never expires
+    last_wall_s: float = -math.inf  # router clock of its last valid frame (for expiry)
 
     @property
     def key(self) -> str:
@@ -55,10 +78,54 @@ class RouterStats:
     handler_errors: int = 0  # a service raised on a message (a bug: logged with traceback)
     tx_frames: int = 0
     rx_by_link: dict[str, RxCounters] = field(default_factory=dict)
+    expired: int = 0  # peers dropped after peer_timeout_s of silence
+    pending_evicted: int = 0  # decoders of never-valid addresses dropped (table full or old)
+    budget_stops: int = 0  # polls that left input in the sockets for the next poll
+
+
+class RateLimiter:
+    """A token bucket per key (a peer): ``rate_hz`` sustained, ``burst`` at once.
+
+    ``clock()`` is wall time in seconds (injected; the router's clock). ``should_warn(key)`` is
+    True at most once a second per key, for the STATUSTEXT that tells a peer it is limited.
+    """
+
+    def __init__(self, rate_hz: float, burst: float, clock: Callable[[], float]) -> None:
+        if not (rate_hz > 0 and burst >= 1):
+            raise ValueError(f"rate limit needs rate > 0 and burst >= 1, got {rate_hz}, {burst}")
+        self.rate_hz = float(rate_hz)
+        self.burst = float(burst)
+        self.clock = clock
+        self._buckets: dict[object, list[float]] = {}  # key -> [tokens, last time, last warning]
+
+    def allow(self, key: object) -> bool:
+        now = self.clock()
+        b = self._buckets.get(key)
+        if b is None:
+            b = self._buckets[key] = [self.burst, now, -math.inf]
+        b[0] = min(self.burst, b[0] + (now - b[1]) * self.rate_hz)
+        b[1] = now
+        if b[0] >= 1.0:
+            b[0] -= 1.0
+            return True
+        return False
+
+    def should_warn(self, key: object) -> bool:
+        b = self._buckets.get(key)
+        if b is None:
+            return False
+        now = self.clock()
+        if now - b[2] >= 1.0:
+            b[2] = now
+            return True
+        return False
+
+    def forget(self, key: object) -> None:
+        self._buckets.pop(key, None)
 
 
 class Router:
-    """Links + peers + services. ``poll(now_s)`` reads every link once without blocking."""
+    """Links + peers + services. ``poll(now_s)`` reads the links without blocking."""
 
     def __init__(
         self,
@@ -66,71 +133,160 @@ class Router:
         sysid: int,
         compid: int = 1,
         frame_hook: Callable[[bytes, bool], None] | None = None,
+        clock: Callable[[], float] = time.perf_counter,
+        peer_timeout_s: float = PEER_TIMEOUT_S,
+        input_budget_s: float = INPUT_BUDGET_S,
     ) -> None:
-        """``frame_hook(raw, outgoing)`` sees every frame in and out (the tlog writer)."""
+        """``frame_hook(raw, outgoing)`` sees every frame in and out (the tlog writer);
+        ``clock()`` is wall time in seconds, for peer expiry, rate limits and the input budget
+        (tests inject a fake one)."""
+        if not peer_timeout_s > 0:
+            raise ValueError(f"peer timeout must be positive, got {peer_timeout_s}")
         self.links = links
         self.sysid = sysid
         self.compid = compid
+        self.clock = clock
+        self.peer_timeout_s = float(peer_timeout_s)
+        self.input_budget_s = float(input_budget_s)
         self.encoders = {id(lk): Encoder(sysid, compid) for lk in links}
+        self.link_ids = {id(lk): i & 0xFF for i, lk in enumerate(links)}
         self.services: list[Service] = []
         self.peers: dict[tuple[int, Address], Peer] = {}
+        self._pending: OrderedDict[tuple[int, Address], tuple[Decoder, float]] = OrderedDict()
+        self._retired = RxCounters()  # counters of expired peers and evicted decoders
         self.stats = RouterStats()
         self.frame_hook = frame_hook
         self.last_gcs_heartbeat_s = -math.inf
-        self.decoder_setup: Callable[[Decoder], None] | None = None  # signing installs itself
+        self.decoder_setup: Callable[[Decoder], None] | None = None
+        # accept(msg, link, peer_or_None) -> bool: signing's verdict on a decoded frame
+        self.accept: Callable[[M.MAVLink_message, Link], bool] | None = None
+        self.on_peer_expired: list[Callable[[Peer], None]] = []
         self.on_error: Callable[[str], None] = lambda text: None
+        self._next_expiry_s = -math.inf
         for lk in links:
             for addr in lk.default_peers():
-                self._peer(lk, addr)
+                p = self._new_peer(lk, addr, self._decoder())
+                p.configured = True
 
     # -- peers ---------------------------------------------------------------------------------
-    def _peer(self, link: Link, address: Address) -> Peer:
+    def _decoder(self) -> Decoder:
+        dec = Decoder(self.sysid, self.compid)
+        if self.decoder_setup is not None:
+            self.decoder_setup(dec)
+        return dec
+
+    def _new_peer(self, link: Link, address: Address, dec: Decoder) -> Peer:
+        p = Peer(link, address, dec)
+        self.peers[(id(link), address)] = p
+        return p
+
+    def _decoder_for(self, link: Link, address: Address) -> tuple[Decoder, Peer | None]:
         key = (id(link), address)
         p = self.peers.get(key)
-        if p is None:
-            dec = Decoder(self.sysid, self.compid)
-            if self.decoder_setup is not None:
-                self.decoder_setup(dec)
-            p = Peer(link, address, dec)
-            self.peers[key] = p
-        return p
+        if p is not None:
+            return p.decoder, p
+        entry = self._pending.get(key)
+        if entry is None:
+            if len(self._pending) >= MAX_PENDING:
+                _, (old, _t) = self._pending.popitem(last=False)
+                self._retire(old.counters)
+                self.stats.pending_evicted += 1
+            dec = self._decoder()
+        else:
+            dec = entry[0]
+            self._pending.move_to_end(key)
+        self._pending[key] = (dec, self.clock())
+        return dec, None
+
+    def _retire(self, c: RxCounters) -> None:
+        for f in self._retired.__dataclass_fields__:
+            setattr(self._retired, f, getattr(self._retired, f) + getattr(c, f))
 
     def peers_heard(self) -> list[Peer]:
         return [p for p in self.peers.values() if p.heard]
 
     def rx_counters(self) -> RxCounters:
-        """Sum of every peer's decoder counters."""
+        """Sum of every decoder's counters (peers, pending addresses and retired ones)."""
         total = RxCounters()
-        for p in self.peers.values():
-            c = p.decoder.counters
+        decoders = [p.decoder for p in self.peers.values()]
+        decoders += [d for d, _ in self._pending.values()]
+        for c in [self._retired, *(d.counters for d in decoders)]:
             for f in total.__dataclass_fields__:
                 setattr(total, f, getattr(total, f) + getattr(c, f))
         return total
+
+    def expire(self) -> list[Peer]:
+        """Drop peers silent for ``peer_timeout_s`` (configured ones stay) and old pending
+        decoders; returns the expired peers (their services were told)."""
+        now = self.clock()
+        gone = [
+            p
+            for p in self.peers.values()
+            if not p.configured and now - p.last_wall_s > self.peer_timeout_s
+        ]
+        for p in gone:
+            del self.peers[(id(p.link), p.address)]
+            self._retire(p.decoder.counters)
+            self.stats.expired += 1
+            for fn in self.on_peer_expired:
+                fn(p)
+        for key in [k for k, (_, t) in self._pending.items() if now - t > self.peer_timeout_s]:
+            dec, _ = self._pending.pop(key)
+            self._retire(dec.counters)
+            self.stats.pending_evicted += 1
+        return gone
 
     # -- receive -------------------------------------------------------------------------------
     def fileno_list(self) -> list[int]:
         return [lk.fileno() for lk in self.links]
 
     def poll(self, now_s: float) -> int:
-        """Read what every link has, dispatch it; returns the number of messages handled."""
+        """Read what the links have, within the input budget, and dispatch it; returns the
+        number of messages handled. What the budget leaves waits for the next poll."""
+        clock = self.clock
+        t0 = clock()
+        stop_at = t0 + self.input_budget_s
         n = 0
         for lk in self.links:
-            for data, addr in lk.recv():
-                peer = self._peer(lk, addr)
-                msgs = peer.decoder.feed(data, datagram=lk.datagram)
-                for msg in msgs:
-                    if self.frame_hook is not None:
-                        self.frame_hook(msg.get_msgbuf(), False)
-                    self._dispatch(msg, peer, now_s)
-                    n += 1
+            while True:
+                batch = lk.recv(RECV_CHUNK)
+                for data, addr in batch:
+                    n += self._receive(lk, data, addr, now_s)
+                if len(batch) < RECV_CHUNK:
+                    break  # this link is drained
+                if clock() >= stop_at:
+                    self.stats.budget_stops += 1
+                    return n
+        if t0 >= self._next_expiry_s:
+            self._next_expiry_s = t0 + EXPIRE_EVERY_S
+            self.expire()
+        return n
+
+    def _receive(self, lk: Link, data: bytes, addr: Address, now_s: float) -> int:
+        dec, peer = self._decoder_for(lk, addr)
+        n = 0
+        for msg in dec.feed(data, datagram=lk.datagram):
+            if self.accept is not None and not self.accept(msg, lk):
+                dec.counters.frames -= 1
+                dec.counters.bad_signature += 1
+                continue
+            src_sys = msg.get_srcSystem()
+            if src_sys == self.sysid and msg.get_srcComponent() == self.compid:
+                continue  # our own frame looped back (a shared bus); never act on it
+            if peer is None:
+                key = (id(lk), addr)
+                self._pending.pop(key, None)
+                peer = self._new_peer(lk, addr, dec)
+            if self.frame_hook is not None and msg.get_msgId() != M.MAVLINK_MSG_ID_SETUP_SIGNING:
+                self.frame_hook(msg.get_msgbuf(), False)  # a secret key never goes to the log
+            self._dispatch(msg, peer, now_s)
+            n += 1
         return n
 
     def _dispatch(self, msg: M.MAVLink_message, peer: Peer, now_s: float) -> None:
-        src_sys = msg.get_srcSystem()
-        if src_sys == self.sysid and msg.get_srcComponent() == self.compid:
-            return  # our own frame looped back (a shared bus); never act on it
-        peer.sysid, peer.compid = src_sys, msg.get_srcComponent()
+        peer.sysid, peer.compid = msg.get_srcSystem(), msg.get_srcComponent()
         peer.last_heard_s = now_s
+        peer.last_wall_s = self.clock()
         peer.heard = True
         if msg.get_msgId() == M.MAVLINK_MSG_ID_HEARTBEAT and msg.type == MAV_TYPE_GCS:
             peer.is_gcs = True
@@ -166,10 +322,11 @@ class Router:
             return
         first = True
         for lk in self.links:
-            addrs = [a for (lid, a) in self.peers if lid == id(lk)]
+            lid = id(lk)
+            addrs = [a for (pl, a) in self.peers if pl == lid]
             if not addrs:
                 continue
-            buf = self.encoders[id(lk)].encode(msg)
+            buf = self.encoders[lid].encode(msg)
             for a in addrs:
                 lk.send(buf, a)
             self.stats.tx_frames += 1

@@ -3,8 +3,13 @@
 Streams are scheduled in simulated time (so a log of a run has the same samples at every
 speed). Each message has a default rate from its TEL_* parameter; MAV_CMD_SET_MESSAGE_INTERVAL
 overrides it per message id (-1 = off, 0 = back to the default) and MESSAGE_INTERVAL reports the
-rate in force. MAV_CMD_REQUEST_MESSAGE (and the legacy REQUEST_AUTOPILOT_CAPABILITIES,
-REQUEST_PROTOCOL_VERSION, GET_HOME_POSITION) send one message to the asking peer.
+rate in force. A requested interval is clamped to the stream's documented range (the maximum of
+its TEL_* parameter: 400 Hz for ATTITUDE; HEARTBEAT 1..10 Hz and never off, so no peer can make
+the vehicle vanish for the others), and each peer may change streams ``STREAM_CHANGE_RATE_HZ``
+times a second (the changes are vehicle-wide). MAV_CMD_REQUEST_MESSAGE (and the legacy
+REQUEST_AUTOPILOT_CAPABILITIES, REQUEST_PROTOCOL_VERSION, GET_HOME_POSITION) send one message
+to the asking peer. Message ids from the wire are checked against their field's range (24-bit
+ids, uint16 in MESSAGE_INTERVAL) before anything is packed.
 
 Reported values are the vehicle's estimate (what a real autopilot knows), not the truth;
 battery figures come from the battery model (a sensor in its own right).
@@ -22,12 +27,13 @@ from autopilot.mavlink.commands import (
     ACCEPTED,
     DENIED,
     FAILED,
+    TEMPORARILY_REJECTED,
     UNSUPPORTED,
     Command,
     CommandService,
     Result,
 )
-from autopilot.mavlink.router import Peer, Router
+from autopilot.mavlink.router import Peer, RateLimiter, Router
 from autopilot.parameters import ParamStore
 
 MAV_TYPE_TRICOPTER = 15
@@ -54,6 +60,11 @@ STREAMS: tuple[tuple[int, str], ...] = (
     (M.MAVLINK_MSG_ID_DEBUG_VECT, "TEL_CTL_HZ"),
 )
 MAX_RATE_HZ = 1000.0
+HEARTBEAT_HZ_RANGE = (1.0, 10.0)  # link-loss detectors (QGC 3.5 s, MAVSDK 3 s) need >= 1 Hz
+EXTRA_STREAM_MAX_HZ = 50.0  # streams added with add_stream and no TEL_* parameter
+STREAM_CHANGE_RATE_HZ = 10.0  # SET_MESSAGE_INTERVAL per peer and second (bursts of 20)
+MAX_MSG_ID = 0xFFFFFF  # MAVLink 2 message ids are 24 bits
+MAX_INTERVAL_MSG_ID = 0xFFFF  # MESSAGE_INTERVAL.message_id is a uint16
 RECHECK_S = 0.01  # wall-capped streams are looked at again after this much simulated time
 
 # MAV_SYS_STATUS_SENSOR bits we report
@@ -121,6 +132,7 @@ class TelemetryService:
         self.streams = {mid: _Stream(mid, p) for mid, p in STREAMS}
         self._next_any = 0.0
         self._extra_defaults: dict[int, float] = {}
+        self._extra_max: dict[int, float] = {}
         self.builders: dict[int, Callable[[], list]] = {
             M.MAVLINK_MSG_ID_HEARTBEAT: lambda: [self.heartbeat()],
             M.MAVLINK_MSG_ID_SYS_STATUS: lambda: [self.sys_status()],
@@ -140,6 +152,10 @@ class TelemetryService:
             M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: lambda: [self.autopilot_version()],
             MSG_ID_PROTOCOL_VERSION: lambda: [ProtocolVersionMessage()],
         }
+        self.stream_changes = RateLimiter(
+            STREAM_CHANGE_RATE_HZ, 2 * STREAM_CHANGE_RATE_HZ, router.clock
+        )
+        router.on_peer_expired.append(self.stream_changes.forget)
         c = commands
         c.register(M.MAV_CMD_SET_MESSAGE_INTERVAL, self._cmd_set_interval)
         c.register(M.MAV_CMD_GET_MESSAGE_INTERVAL, self._cmd_get_interval)
@@ -161,16 +177,32 @@ class TelemetryService:
 
     # -- scheduling ----------------------------------------------------------------------------
     def add_stream(
-        self, msg_id: int, builder: Callable[[], list], param: str = "", default_hz: float = 0.0
+        self,
+        msg_id: int,
+        builder: Callable[[], list],
+        param: str = "",
+        default_hz: float = 0.0,
+        max_hz: float = EXTRA_STREAM_MAX_HZ,
     ) -> None:
         """Register another stream (missions: MISSION_CURRENT, CURRENT_MODE ...).
 
-        ``param`` names its TEL_*-style rate parameter; without one ``default_hz`` applies.
+        ``param`` names its TEL_*-style rate parameter (whose maximum is the stream's); without
+        one ``default_hz`` applies and SET_MESSAGE_INTERVAL may raise it up to ``max_hz``.
         """
         self.builders[msg_id] = builder
         self.streams[msg_id] = _Stream(msg_id, param)
         self._extra_defaults[msg_id] = float(default_hz)
+        self._extra_max[msg_id] = float(max_hz)
         self._reschedule()
+
+    def rate_range_hz(self, msg_id: int) -> tuple[float, float]:
+        """The rates SET_MESSAGE_INTERVAL may choose for ``msg_id`` (lowest > 0, highest)."""
+        if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT:
+            return HEARTBEAT_HZ_RANGE
+        s = self.streams[msg_id]
+        if s.param:
+            return 0.0, float(self.store.definition(s.param).max)
+        return 0.0, self._extra_max.get(msg_id, EXTRA_STREAM_MAX_HZ)
 
     def rate_hz(self, msg_id: int) -> float:
         """The rate in force for ``msg_id`` (0 = off)."""
@@ -254,25 +286,44 @@ class TelemetryService:
     def _cmd_set_interval(self, cmd: Command, peer: Peer) -> Result:
         if not cmd.given(1) or not cmd.given(2):
             return Result(DENIED, text="SET_MESSAGE_INTERVAL: message id and interval needed")
-        mid = int(cmd.p(1))
-        us = cmd.p(2)
-        if mid != cmd.p(1) or mid not in self.streams:
-            return Result(UNSUPPORTED, text=f"SET_MESSAGE_INTERVAL: no stream for message {mid}")
+        mid = cmd.whole(1, 0, MAX_MSG_ID)
+        if mid is None or mid not in self.streams:
+            return Result(
+                UNSUPPORTED, text=f"SET_MESSAGE_INTERVAL: no stream for message {cmd.p(1):g}"
+            )
+        if not self.stream_changes.allow(peer):
+            return Result(
+                TEMPORARILY_REJECTED,
+                text=f"SET_MESSAGE_INTERVAL: more than {STREAM_CHANGE_RATE_HZ:g} changes/s",
+            )
         s = self.streams[mid]
+        us = cmd.p(2)
+        lo_hz, hi_hz = self.rate_range_hz(mid)
+        text = ""
         if us == 0:
             s.override_us = None
         elif us < 0:
+            if lo_hz > 0:
+                return Result(DENIED, text=f"SET_MESSAGE_INTERVAL: message {mid} cannot be off")
             s.override_us = -1
         else:
-            s.override_us = max(round(us), round(1e6 / MAX_RATE_HZ))
+            want = max(1, round(us))
+            fastest = math.ceil(1e6 / hi_hz) if hi_hz > 0 else want
+            slowest = math.floor(1e6 / lo_hz) if lo_hz > 0 else want
+            s.override_us = min(max(want, fastest), slowest)
+            if s.override_us != want:
+                text = (
+                    f"message {mid} interval {want} us clamped to {s.override_us} us "
+                    f"({1e6 / s.override_us:g} Hz)"
+                )
         s.next_due_s = 0.0
         self._reschedule()
-        return Result(ACCEPTED)
+        return Result(ACCEPTED, text=text)
 
     def _cmd_get_interval(self, cmd: Command, peer: Peer) -> Result:
-        if not cmd.given(1):
-            return Result(DENIED)
-        mid = int(cmd.p(1))
+        mid = cmd.whole(1, 0, MAX_INTERVAL_MSG_ID)
+        if mid is None:
+            return Result(DENIED, text="GET_MESSAGE_INTERVAL: message id must be 0..65535")
         if mid not in self.streams:
             return Result(ACCEPTED, followups=(M.MAVLink_message_interval_message(mid, 0),))
         hz = self.rate_hz(mid)
@@ -280,9 +331,10 @@ class TelemetryService:
         return Result(ACCEPTED, followups=(M.MAVLink_message_interval_message(mid, interval),))
 
     def _cmd_request_message(self, cmd: Command, peer: Peer) -> Result:
-        if not cmd.given(1) or cmd.p(1) != int(cmd.p(1)) or cmd.p(1) < 0:
-            return Result(DENIED, text="REQUEST_MESSAGE: bad message id")
-        return self._one_shot(int(cmd.p(1)), peer)
+        mid = cmd.whole(1, 0, MAX_MSG_ID)
+        if mid is None:
+            return Result(DENIED, text="REQUEST_MESSAGE: message id must be 0..16777215")
+        return self._one_shot(mid, peer)
 
     def _one_shot(self, mid: int, peer: Peer) -> Result:
         builder = self.builders.get(mid)

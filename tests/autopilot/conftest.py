@@ -19,8 +19,8 @@ class FakeLink:
     def fileno(self) -> int:
         return -1
 
-    def recv(self):
-        out, self.inbox = self.inbox, []
+    def recv(self, limit: int = 1 << 30):
+        out, self.inbox = self.inbox[:limit], self.inbox[limit:]
         return out
 
     def send(self, data: bytes, address) -> bool:
