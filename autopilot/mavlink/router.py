@@ -158,8 +158,9 @@ class Router:
         self.frame_hook = frame_hook
         self.last_gcs_heartbeat_s = -math.inf
         self.decoder_setup: Callable[[Decoder], None] | None = None
-        # accept(msg, link, peer_or_None) -> bool: signing's verdict on a decoded frame
-        self.accept: Callable[[M.MAVLink_message, Link], bool] | None = None
+        # accept(msg, link) -> True / False / None (accepted, but the sender is no peer for it):
+        # signing's verdict on a decoded frame
+        self.accept: Callable[[M.MAVLink_message, Link], bool | None] | None = None
         self.on_peer_expired: list[Callable[[Peer], None]] = []
         self.on_error: Callable[[str], None] = lambda text: None
         self._next_expiry_s = -math.inf
@@ -266,13 +267,17 @@ class Router:
         dec, peer = self._decoder_for(lk, addr)
         n = 0
         for msg in dec.feed(data, datagram=lk.datagram):
-            if self.accept is not None and not self.accept(msg, lk):
+            verdict = True if self.accept is None else self.accept(msg, lk)
+            if verdict is False:
                 dec.counters.frames -= 1
                 dec.counters.bad_signature += 1
                 continue
             src_sys = msg.get_srcSystem()
             if src_sys == self.sysid and msg.get_srcComponent() == self.compid:
                 continue  # our own frame looped back (a shared bus); never act on it
+            if verdict is None and peer is None:
+                self.stats.unhandled += 1  # e.g. an unsigned RADIO_STATUS: no peer, no reply
+                continue
             if peer is None:
                 key = (id(lk), addr)
                 self._pending.pop(key, None)

@@ -138,17 +138,22 @@ class Signing:
         return self.key is not None
 
     # -- receive -------------------------------------------------------------------------------
-    def accept(self, msg: M.MAVLink_message, link: Link) -> bool:
-        """The verdict on one decoded frame; changes state only when it says True."""
+    def accept(self, msg: M.MAVLink_message, link: Link) -> bool | None:
+        """The verdict on one decoded frame: True (accepted), False (refused), None (accepted
+        unsigned, RADIO_STATUS on a UDP link: handled, but its sender does not become a peer).
+        State changes only for an accepted signed frame."""
         if self.key is None:
             return True
         buf = bytes(msg.get_msgbuf())
         st = self.stats
         signed = buf[:1] == b"\xfd" and len(buf) > SIGNATURE_LEN and buf[2] & MAVLINK_IFLAG_SIGNED
         if not signed:
-            if msg.get_msgId() in UNSIGNED_ANYWHERE or not link.datagram:
+            if not link.datagram:
                 st.unsigned_allowed += 1
-                return True
+                return True  # the secure channel
+            if msg.get_msgId() in UNSIGNED_ANYWHERE:
+                st.unsigned_allowed += 1
+                return None
             st.unsigned += 1
             return False
         expect = hashlib.sha256(self.key + buf[:-6]).digest()[:6]

@@ -5,25 +5,37 @@ import pytest
 
 from autopilot.mavlink.codec import Decoder, M
 from autopilot.mavlink.router import Router
-from autopilot.mavlink.signing import SigningError, load_key, setup_signing
+from autopilot.mavlink.signing import SigningError, load_key, setup_signing, signing_timestamp
 
 from .conftest import FakeLink
 
 KEY = hashlib.sha256(b"correct horse").digest()
 
 
-def _client(key: bytes | None, sysid: int = 255):
+class Clock:
+    """Unix time in microseconds, moved by the test."""
+
+    def __init__(self) -> None:
+        self.us = int(time.time() * 1e6)
+
+    def __call__(self) -> int:
+        return self.us
+
+
+def _client(key: bytes | None, sysid: int = 255, link_id: int = 7, unix_s: float | None = None):
+    """A pymavlink encoder with pymavlink's own signing (what QGC/MAVProxy clients run)."""
     mav = M.MAVLink(None, srcSystem=sysid, srcComponent=190)
     if key is not None:
         mav.signing.secret_key = key
         mav.signing.sign_outgoing = True
-        mav.signing.link_id = 7
-        mav.signing.timestamp = int((time.time() - 1420070400) * 1e5)
+        mav.signing.link_id = link_id
+        t = time.time() if unix_s is None else unix_s
+        mav.signing.timestamp = int((t - 1420070400) * 1e5)
     return mav
 
 
-def _frame(mav):
-    buf = M.MAVLink_ping_message(1, 1, 0, 0).pack(mav)
+def _frame(mav, msg=None):
+    buf = (msg or M.MAVLink_ping_message(1, 1, 0, 0)).pack(mav)
     mav.seq = (mav.seq + 1) & 0xFF
     return buf
 
@@ -40,19 +52,24 @@ class Sink:
         """Nothing to do on time for this test service."""
 
 
-def _router():
+def _router(clock=None, datagram=True):
     link = FakeLink()
+    link.datagram = datagram
     r = Router([link], sysid=1)
-    setup_signing(r, KEY, lambda: int(time.time() * 1e6))
+    signing = setup_signing(r, KEY, clock or Clock())
     sink = Sink()
-    r.services.append(sink)
-    return r, link, sink
+    r.services.extend([signing, sink])
+    return r, link, sink, signing
+
+
+def _feed(r, link, frame, addr):
+    link.inbox = [(frame, addr)]
+    r.poll(0.0)
 
 
 def test_signed_frames_pass_unsigned_and_wrong_key_are_dropped():
-    r, link, sink = _router()
-    link.inbox = [(_frame(_client(KEY)), ("a", 1))]
-    r.poll(0.0)
+    r, link, sink, _ = _router()
+    _feed(r, link, _frame(_client(KEY)), ("a", 1))
     assert sink.got == ["PING"]
     link.inbox = [
         (_frame(_client(None)), ("b", 2)),
@@ -63,10 +80,100 @@ def test_signed_frames_pass_unsigned_and_wrong_key_are_dropped():
     assert r.rx_counters().bad_signature == 2
 
 
-def test_everything_the_vehicle_sends_is_signed_and_verifiable():
-    r, link, _ = _router()
-    link.inbox = [(_frame(_client(KEY)), ("a", 1))]
+def test_a_captured_frame_replayed_from_another_address_is_refused():
+    # defect 9a: timestamps were kept per source address, so the same signed PARAM_SET sent
+    # again from another UDP port was a "new stream" and accepted.
+    r, link, sink, signing = _router()
+    frame = _frame(_client(KEY), M.MAVLink_param_set_message(1, 1, b"SIM_WIND_E", 3.0, 9))
+    _feed(r, link, frame, ("10.0.0.5", 40000))
+    _feed(r, link, frame, ("10.0.0.5", 40001))  # the attacker's port
+    _feed(r, link, frame, ("10.0.0.5", 40000))  # or the same one
+    assert sink.got == ["PARAM_SET"]
+    assert signing.stats.replayed == 2
+    assert len(r.peers) == 1  # the replaying address never became a peer
+
+
+def test_a_new_stream_must_be_fresh_against_now_not_against_the_start():
+    # defect 9b: the acceptance window for a new stream was measured from the vehicle's start
+    clock = Clock()
+    start_s = clock.us / 1e6
+    r, link, sink, signing = _router(clock)
+    clock.us += 30_000_000  # the vehicle has run for 30 s
+    old = _frame(_client(KEY, sysid=200, unix_s=start_s - 45), M.MAVLink_ping_message(1, 1, 0, 0))
+    _feed(r, link, old, ("10.0.0.6", 1))  # stamped 75 s before now: stale
+    assert sink.got == [] and signing.stats.stale == 1
+    fresh = _frame(_client(KEY, sysid=201, unix_s=start_s - 20))  # 50 s before now
+    _feed(r, link, fresh, ("10.0.0.6", 2))
+    assert sink.got == ["PING"]
+
+
+def test_a_forged_frame_never_advances_a_streams_timestamp():
+    # defect 9c: one wrong-signature frame stamped 2^47 with the client's ids recorded that
+    # timestamp for the stream before the signature was checked: the client was locked out.
+    r, link, sink, signing = _router()
+    client = _client(KEY)
+    _feed(r, link, _frame(client), ("10.0.0.7", 5000))
+    forger = _client(b"\x01" * 32)
+    forger.signing.timestamp = 2**47
+    _feed(r, link, _frame(forger), ("10.0.0.7", 5000))  # same address, same ids, link id 7
+    assert signing.stats.bad_signature == 1
+    for _ in range(3):
+        _feed(r, link, _frame(client), ("10.0.0.7", 5000))
+    assert sink.got == ["PING"] * 4
+    assert max(signing.streams.values()) < 2**47
+
+
+def test_unsigned_senders_are_never_peers_and_get_nothing():
+    # defect 9d: unsigned senders became peers and received the whole telemetry
+    r, link, sink, _ = _router()
+    for port in range(10):
+        _feed(
+            r,
+            link,
+            _frame(_client(None), M.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3)),
+            ("10.0.0.8", 6000 + port),
+        )
+    radio = M.MAVLink_radio_status_message(200, 190, 100, 90, 50, 0, 0)
+    _feed(r, link, _frame(_client(None), radio), ("10.0.0.8", 7000))  # allowed, but no peer
+    assert r.peers == {} and sink.got == []
+    r.send(M.MAVLink_heartbeat_message(15, 12, 0, 0, 3, 3))
+    assert link.sent == []
+
+
+def test_a_serial_link_is_the_secure_channel_for_unsigned_frames_and_setup_signing(tmp_path):
+    link = FakeLink()
+    link.datagram = False
+    r = Router([link], sysid=1)
+    key_file = tmp_path / "key"
+    signing = setup_signing(r, None, Clock(), key_path=key_file)
+    sink = Sink()
+    r.services.extend([signing, sink])
+    new_key = hashlib.sha256(b"from mavproxy").digest()
+    setup = M.MAVLink_setup_signing_message(1, 1, list(new_key), 0)
+    link.inbox = [(_frame(_client(None), setup), "/dev/pty")]
     r.poll(0.0)
+    assert signing.key == new_key and load_key(key_file) == new_key
+    assert key_file.stat().st_mode & 0o777 == 0o600
+    r.send(M.MAVLink_heartbeat_message(15, 12, 0, 0, 3, 3))
+    verifier = Decoder()
+    verifier.mav.signing.secret_key = new_key
+    assert [m.get_type() for m in verifier.feed(link.sent[-1][0], datagram=False)] == ["HEARTBEAT"]
+    link.inbox = [(_frame(_client(None)), "/dev/pty")]  # unsigned on serial: accepted
+    r.poll(0.0)
+    assert sink.got == ["PING"]
+
+
+def test_setup_signing_over_udp_is_refused():
+    r, link, _, signing = _router()
+    setup = M.MAVLink_setup_signing_message(1, 1, [9] * 32, 0)
+    _feed(r, link, _frame(_client(KEY), setup), ("10.0.0.9", 1))
+    assert signing.key == KEY
+    assert any(b"SETUP_SIGNING refused" in data for data, _ in link.sent)  # told, signed
+
+
+def test_everything_the_vehicle_sends_is_signed_and_verifiable():
+    r, link, _, _ = _router()
+    _feed(r, link, _frame(_client(KEY)), ("a", 1))
     r.send(M.MAVLink_heartbeat_message(15, 12, 0, 0, 3, 3))
     ((data, _),) = link.sent
     assert data[2] & 0x01  # MAVLINK_IFLAG_SIGNED
@@ -76,6 +183,19 @@ def test_everything_the_vehicle_sends_is_signed_and_verifiable():
     wrong = Decoder()
     wrong.mav.signing.secret_key = b"\0" * 32
     assert wrong.feed(data) == [] and wrong.counters.bad_signature == 1
+
+
+def test_outgoing_timestamps_follow_the_clock_so_late_clients_accept_them():
+    clock = Clock()
+    r, link, _, signing = _router(clock)
+    _feed(r, link, _frame(_client(KEY)), ("a", 1))
+    clock.us += 3600 * 1_000_000  # an hour later a client connects, its clock is now
+    signing.tick(0.0)
+    r.send(M.MAVLink_heartbeat_message(15, 12, 0, 0, 3, 3))
+    late = Decoder()
+    late.mav.signing.secret_key = KEY
+    late.mav.signing.timestamp = signing_timestamp(clock.us)
+    assert [m.get_type() for m in late.feed(link.sent[-1][0])] == ["HEARTBEAT"]
 
 
 def test_key_files(tmp_path):

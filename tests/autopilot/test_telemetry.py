@@ -201,3 +201,49 @@ def test_a_failing_stream_is_reported_once_and_the_others_keep_their_rates(route
     assert router.sent("ATTITUDE_QUATERNION") == []
     assert len(errors) == 1 and "ZeroDivisionError" in errors[0]
     assert tele.stream_errors[M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION] >= 50
+
+
+def test_message_ids_beyond_their_wire_fields_are_denied_with_an_ack(router, tele, peer):
+    # REQUEST_MESSAGE 1e12 used to raise struct.error packing the ACK's int32 result_param2
+    # (no ACK at all); GET_MESSAGE_INTERVAL 70000 was ACKed ACCEPTED, then MESSAGE_INTERVAL's
+    # uint16 message_id could not be packed.
+    svc = tele.commands
+    for bad in (1e12, 3e9, 2147483648, -5, 2.5):
+        svc.handle(_long(M.MAV_CMD_REQUEST_MESSAGE, bad), peer)
+    for bad in (70000, 1e10, -5, 3.7):
+        svc.handle(_long(M.MAV_CMD_GET_MESSAGE_INTERVAL, bad), peer)
+    acks = router.sent("COMMAND_ACK")
+    assert len(acks) == 9 and {a.result for a in acks} == {M.MAV_RESULT_DENIED}
+    assert router.sent("MESSAGE_INTERVAL") == []
+    svc.handle(_long(M.MAV_CMD_GET_MESSAGE_INTERVAL, 65535), peer)  # in range, not streamed
+    assert router.sent("MESSAGE_INTERVAL")[-1].interval_us == 0
+
+
+def test_no_peer_can_switch_the_heartbeat_off_or_push_a_stream_past_its_range(router, tele, peer):
+    svc = tele.commands
+    svc.handle(_long(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_HEARTBEAT, -1), peer)
+    assert router.sent("COMMAND_ACK")[-1].result == M.MAV_RESULT_DENIED
+    assert _count(router, tele, "HEARTBEAT", 3.0) == pytest.approx(3, abs=1)
+    svc.handle(_long(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_HEARTBEAT, 60e6), peer)
+    assert _count(router, tele, "HEARTBEAT", 3.0) == pytest.approx(3, abs=1)  # 1 Hz at least
+    # 1 us ATTITUDE: clamped to TEL_ATT_HZ's 400 Hz maximum, and the peer is told so
+    svc.handle(_long(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 1), peer)
+    assert router.sent("COMMAND_ACK")[-1].result == ACCEPTED
+    assert "clamped to 2500 us" in router.sent("STATUSTEXT")[-1].text
+    assert _count(router, tele, "ATTITUDE", 1.0, dt=0.0005) == pytest.approx(400, abs=1)
+    svc.handle(_long(M.MAV_CMD_GET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE), peer)
+    assert router.sent("MESSAGE_INTERVAL")[-1].interval_us == 2500
+
+
+def test_stream_changes_are_rate_limited_per_peer(router, tele):
+    from .conftest import make_peer
+
+    svc = tele.commands
+    a, b = make_peer(255, 190, ("h", 1)), make_peer(245, 190, ("h", 2))
+    for i in range(100):
+        svc.handle(_long(M.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 10000 + i), a)
+    results = [x.result for x in router.sent("COMMAND_ACK")]
+    assert results.count(ACCEPTED) == 20  # a burst of 20, then 10 a second
+    assert results.count(M.MAV_RESULT_TEMPORARILY_REJECTED) == 80
+    svc.handle(_long(M.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 20000), b)
+    assert router.sent("COMMAND_ACK")[-1].result == ACCEPTED

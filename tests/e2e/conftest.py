@@ -72,6 +72,63 @@ class SitlProcess:
 
 
 MAV_STATE_BOOT = 1
+CLIENT_RCVBUF = 4 << 20  # bytes; the kernel caps it at net.core.rmem_max
+
+
+def _roomy(conn) -> None:
+    """Ask for a 4 MiB receive buffer on a pymavlink UDP connection (best effort: the kernel
+    caps it at rmem_max). With the default 208 KiB a client that is not read for ~1.5 s (while
+    the next client connects, or on a loaded machine) overflows and the kernel drops datagrams,
+    the vehicle's reply among them: that was defect 12's lost COMMAND_ACK."""
+    sock = getattr(conn, "port", None)
+    if isinstance(sock, socket.socket):
+        with contextlib.suppress(OSError):
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, CLIENT_RCVBUF)
+
+
+def drain(conn) -> int:
+    """Read and discard everything queued on ``conn`` now; returns how many messages."""
+    n = 0
+    while conn.recv_msg() is not None:
+        n += 1
+    return n
+
+
+def barrier(conn, timeout: float = 10.0) -> None:
+    """Wait until the vehicle has handled everything ``conn`` sent before: a PING's reply comes
+    back only after the frames ahead of it on the same socket were processed (an event, not a
+    sleep). Raises TimeoutError."""
+    seq = barrier.seq = (getattr(barrier, "seq", 0) + 1) & 0xFFFFFFFF
+    stamp = int(time.time() * 1e6)
+    deadline = time.monotonic() + timeout
+    next_send = 0.0
+    while time.monotonic() < deadline:
+        if time.monotonic() >= next_send:  # resent in case a datagram was lost
+            conn.mav.ping_send(stamp, seq, 0, 0)
+            next_send = time.monotonic() + 1.0
+        m = conn.recv_match(type="PING", blocking=True, timeout=0.2)
+        if m is not None and m.seq == seq and m.time_usec == stamp:
+            return
+    raise TimeoutError("no PING reply: the vehicle is not answering")
+
+
+def sim_time_s(conn, timeout: float = 5.0) -> float:
+    """The vehicle's simulated time (s), from the next ATTITUDE it sends."""
+    m = conn.recv_match(type="ATTITUDE", blocking=True, timeout=timeout)
+    if m is None:
+        raise TimeoutError("no ATTITUDE")
+    return m.time_boot_ms / 1000.0
+
+
+def wait_sim_time(conn, seconds: float, timeout: float = 60.0) -> None:
+    """Wait until ``seconds`` of the vehicle's simulated time have passed (a loaded machine can
+    make that take longer than the same wall time; a sleep would then assert too early)."""
+    t0 = sim_time_s(conn)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if sim_time_s(conn) >= t0 + seconds:
+            return
+    raise TimeoutError(f"{seconds} s of simulated time did not pass within {timeout} s")
 
 
 def wait_heartbeat(port: int, timeout: float = 20.0, listen: bool = True, ready: bool = True):
@@ -84,6 +141,7 @@ def wait_heartbeat(port: int, timeout: float = 20.0, listen: bool = True, ready:
 
     url = f"udpin:127.0.0.1:{port}" if listen else f"udpout:127.0.0.1:{port}"
     conn = mavutil.mavlink_connection(url, source_system=255, source_component=190)
+    _roomy(conn)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if not listen:
@@ -103,8 +161,11 @@ def gcs_connection(sitl: SitlProcess, ready: bool = True):
 
 
 def command(conn, cmd: int, *params: float, confirmation: int = 0, timeout: float = 3.0):
-    """COMMAND_LONG to the vehicle (unused params NaN, as MAVSDK sends them); returns the ACK."""
+    """COMMAND_LONG to the vehicle (unused params NaN, as MAVSDK sends them); returns the ACK.
+
+    What queued up on ``conn`` before is read first, so the socket has room for the ACK."""
     p = list(params) + [float("nan")] * (7 - len(params))
+    drain(conn)
     conn.mav.command_long_send(1, 1, cmd, confirmation, *p)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -157,7 +218,10 @@ def start_sitl(
     sitl = SitlProcess(proc, gcs_port, api_port, listen_port, workdir, args, log_path)
     if wait:
         try:
-            conn = wait_heartbeat(listen_port, timeout=30.0, listen=False)
+            if "--signing-key" in extra:  # unsigned senders get nothing: watch an --out
+                conn = wait_heartbeat(gcs_port, timeout=30.0, listen=True)
+            else:
+                conn = wait_heartbeat(listen_port, timeout=30.0, listen=False)
             conn.close()
         except TimeoutError:
             sitl.stop()

@@ -11,7 +11,7 @@ import time
 import pytest
 from pymavlink import mavutil
 
-from .conftest import command, gcs_connection, wait_heartbeat
+from .conftest import barrier, command, drain, gcs_connection, wait_heartbeat
 
 pytestmark = pytest.mark.e2e
 M = mavutil.mavlink
@@ -145,8 +145,12 @@ def test_attitude_at_250_hz_reaches_three_clients(sitl):
     a = gcs_connection(sitl)
     b = wait_heartbeat(sitl.api_port)
     c = wait_heartbeat(sitl.listen_port, listen=False)
+    # Defect 12 was here: a's socket, unread while b and c connected (~2 s of telemetry),
+    # was full, and the kernel dropped the ACK. command() now reads the backlog first and the
+    # clients ask for 4 MiB buffers.
     command(a, M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 4000)
     for conn in (a, b, c):
+        drain(conn)
         conn.recv_match(type="ATTITUDE", blocking=True, timeout=2)
     stamps = {id(x): [] for x in (a, b, c)}
     end = time.monotonic() + 2.0
@@ -178,7 +182,8 @@ def test_bad_input_is_counted_dropped_and_changes_nothing(sitl):
     mav.command_long_send(1, 42, 400, 0, 1, 0, 0, 0, 0, 0, 0)  # for another component
     mav.param_set_send(1, 1, b"NO_SUCH_PARAM", 1.0, M.MAV_PARAM_TYPE_REAL32)
     mav.set_attitude_target_send(0, 1, 1, 0x07, [NAN, 0, 0, 0], 0, 0, 0, 0.5)
-    time.sleep(1.0)
+    barrier(conn)  # everything above was handled
+    drain(conn)
     hb = _heartbeat(conn)
     assert hb is not None and not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
     assert mavutil.interpret_px4_mode(hb.base_mode, hb.custom_mode) == "STABILIZED"
