@@ -224,6 +224,7 @@ class ParamStore:
     _validators: list[tuple[str, Validator]] = field(default_factory=list, repr=False)
     _listeners: list[tuple[str, Listener]] = field(default_factory=list, repr=False)
     _foreign: dict[str, object] = field(default_factory=dict, repr=False)
+    _foreign_text: str | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         self._rebuild()
@@ -346,6 +347,7 @@ class ParamStore:
         for name, value in table.items():
             if name not in self._index:
                 self._foreign[name] = value
+                self._foreign_text = None
                 warnings.append(f"{path}: unknown parameter {name} kept but ignored")
                 continue
             if isinstance(value, bool) or not isinstance(value, int | float):
@@ -358,17 +360,29 @@ class ParamStore:
         return warnings
 
     def serialize(self) -> bytes:
-        """The parameter file's bytes for the current values (non-defaults + unknown names)."""
-        import tomli_w
+        """The parameter file's bytes for the current values (non-defaults + unknown names).
 
-        table: dict[str, object] = dict(sorted(self._foreign.items()))
-        table.update(self.changed())
-        text = (
+        Runs on the control loop's thread at every tick with a change (a PARAM_SET burst), so
+        our own values are written directly (names are ASCII identifiers, values finite floats:
+        ``repr`` is valid TOML and round-trips exactly); tomli_w only writes what an unknown
+        name held in the file, once."""
+        head = (
             "# trirotor-sitl parameters (values that differ from the defaults).\n"
             "# Written atomically by the vehicle; edit while it is not running.\n"
-            + tomli_w.dumps({"params": table})
+            "[params]\n"
         )
-        return text.encode("utf-8")
+        if self._foreign_text is None:
+            import tomli_w
+
+            if any(isinstance(v, dict) for v in self._foreign.values()):
+                table: dict[str, object] = dict(sorted(self._foreign.items()))
+                table.update(self.changed())  # a sub-table: let tomli_w lay it all out
+                return (head[: -len("[params]\n")] + tomli_w.dumps({"params": table})).encode()
+            self._foreign_text = "".join(
+                tomli_w.dumps({k: v}) for k, v in sorted(self._foreign.items())
+            )
+        ours = "".join(f"{k} = {v!r}\n" for k, v in self.changed().items())
+        return (head + self._foreign_text + ours).encode("utf-8")
 
     def save(self, path: Path | None = None) -> None:
         """Write the non-default values atomically to ``path`` (or the loaded path).

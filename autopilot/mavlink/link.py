@@ -16,6 +16,7 @@ Address = tuple[str, int] | str  # (host, port) for UDP, the device path for ser
 
 _MAX_DATAGRAM = 65535
 _MAX_RECV_PER_POLL = 256  # bounds one poll so a flood cannot stall the control loop
+_SOCKET_BUFFER = 1 << 20  # bytes each way: a client's burst (a mission upload) is not dropped
 
 
 class LinkError(RuntimeError):
@@ -142,7 +143,8 @@ class UdpOutLink(_UdpLink):
         except OSError as exc:
             raise LinkError(f"cannot resolve --out udp:{host}:{port}: {exc}") from None
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, _SOCKET_BUFFER)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, _SOCKET_BUFFER)
         try:
             sock.bind(("0.0.0.0", 0))
         except OSError as exc:
@@ -160,7 +162,8 @@ class UdpListenLink(_UdpLink):
 
     def __init__(self, host: str, port: int) -> None:
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, _SOCKET_BUFFER)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, _SOCKET_BUFFER)
         try:
             sock.bind((host, port))
         except OSError as exc:

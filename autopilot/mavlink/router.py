@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -164,6 +164,7 @@ class Router:
         self.on_peer_expired: list[Callable[[Peer], None]] = []
         self.on_error: Callable[[str], None] = lambda text: None
         self._next_expiry_s = -math.inf
+        self._backlog: deque[tuple[Link, bytes, Address]] = deque()
         for lk in links:
             for addr in lk.default_peers():
                 p = self._new_peer(lk, addr, self._decoder())
@@ -243,21 +244,31 @@ class Router:
 
     def poll(self, now_s: float) -> int:
         """Read what the links have, within the input budget, and dispatch it; returns the
-        number of messages handled. What the budget leaves waits for the next poll."""
+        number of messages handled. The budget is looked at after every datagram (one can
+        cost half a millisecond: decode, handler, replies); datagrams read but not reached
+        wait in a small backlog, the rest in the sockets, for the next poll."""
         clock = self.clock
         t0 = clock()
         stop_at = t0 + self.input_budget_s
         n = 0
+        backlog = self._backlog
+        while backlog:
+            lk, data, addr = backlog.popleft()
+            n += self._receive(lk, data, addr, now_s)
+            if clock() >= stop_at:
+                self.stats.budget_stops += 1
+                return n
         for lk in self.links:
             while True:
                 batch = lk.recv(RECV_CHUNK)
-                for data, addr in batch:
+                for i, (data, addr) in enumerate(batch):
                     n += self._receive(lk, data, addr, now_s)
+                    if clock() >= stop_at:
+                        backlog.extend((lk, d, a) for d, a in batch[i + 1 :])
+                        self.stats.budget_stops += 1
+                        return n
                 if len(batch) < RECV_CHUNK:
                     break  # this link is drained
-                if clock() >= stop_at:
-                    self.stats.budget_stops += 1
-                    return n
         if t0 >= self._next_expiry_s:
             self._next_expiry_s = t0 + EXPIRE_EVERY_S
             self.expire()

@@ -117,9 +117,10 @@ def test_one_poll_takes_only_its_input_budget_and_the_rest_waits():
     r.services.append(sink)
     link.inbox = [(_ping(), ("10.0.0.9", 30000)) for _ in range(1000)]
     n = r.poll(0.0)
-    assert 0 < n < 1000 and len(link.inbox) == 1000 - n  # the rest stays in the "socket"
+    waiting = len(link.inbox) + len(r._backlog)  # in the "socket", or read and not reached
+    assert 0 < n < 1000 and waiting == 1000 - n
     assert r.stats.budget_stops == 1
     total = n
-    while link.inbox:
+    while link.inbox or r._backlog:
         total += r.poll(0.0)
     assert total == 1000  # nothing lost, only delayed
