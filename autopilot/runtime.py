@@ -69,6 +69,9 @@ class Runtime:
         from autopilot.nav_params import register_params
 
         register_params(self.store)
+        from autopilot.px4_params import register_params as register_px4_params
+
+        register_px4_params(self.store)
         for name, value in cfg.initial_params:
             reason = self.store.check(name, value)
             if reason is not None:
@@ -190,6 +193,10 @@ class Runtime:
         # Mission protocol timeouts and GCS link loss run on the wall clock (the peers do).
         self.navigator = install_missions(self.vehicle, r, self.commands, time.perf_counter)
         self.store.on_change("CTL_RATE_HZ", self._rate_changed)
+        # -- px4 engineer (issue 14): flight logs, log download, IMU, failures, storage ... --
+        from autopilot.mavlink.px4_services import install as install_px4
+
+        self.px4 = install_px4(self)
 
     def _build_scheduler(self) -> None:
         from autopilot.scheduler import Scheduler
@@ -209,6 +216,7 @@ class Runtime:
         s.every(SLOW_PERIOD_S, self.vehicle.slow_step, "vehicle")
         s.every(PREARM_PERIOD_S, self._prearm_announce, "prearm")
         s.add_dynamic(lambda: self.telemetry._next_any, self.telemetry.tick, "telemetry")
+        self.px4.schedule(s)
         self._prearm_last: tuple[str, ...] = ()
 
     # -- events --------------------------------------------------------------------------------
@@ -218,6 +226,8 @@ class Runtime:
         self.log(f"[{t:9.3f}] {SEVERITY_NAMES[severity]:6s} {text}")
         if self.router is not None:
             self.router.statustext(severity, text)
+        if getattr(self, "px4", None) is not None:
+            self.px4.statustext(severity, text)
 
     def _handler_error(self, text: str) -> None:
         import traceback
@@ -307,6 +317,8 @@ class Runtime:
         if getattr(self, "params", None) is not None:
             self.params.flush()
             self.params = None
+        if getattr(self, "px4", None) is not None:
+            self.px4.close()
         if self.tlog is not None:
             self.tlog.close()
         for lk in self.links:

@@ -1,0 +1,106 @@
+"""The PX4-contract features (issue 14) wired into the runtime in one place: flight logs
+(ULog) and their download, the IMU streams, and the commands of this package.
+
+``install(runtime)`` is called once the vehicle, the router, the command service and the
+telemetry exist; it returns a :class:`Px4Services` that the runtime schedules, tells about
+every STATUSTEXT and closes at shutdown.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from autopilot.flight_log import LOG_PERIOD_S, FlightLogger, default_log_dir
+from autopilot.mavlink.codec import M
+from autopilot.mavlink.log_files import LogFileService
+
+SEA_LEVEL_PA = 101325.0
+
+
+class Px4Services:
+    def __init__(self, rt) -> None:
+        self.rt = rt
+        v = rt.vehicle
+        cfg = rt.cfg
+        directory = (
+            Path(cfg.log_dir) if cfg.log_dir is not None else default_log_dir(cfg.params_path)
+        )
+        self.log_dir = directory
+        self.logger = FlightLogger(v, rt.store, directory, log=rt.log)
+        self.log_files = LogFileService(rt.router, self.finished_logs, self._can_erase)
+        rt.router.services.append(self.log_files)
+        tel = rt.telemetry
+        tel.add_stream(M.MAVLINK_MSG_ID_HIGHRES_IMU, lambda: [self.highres_imu()], "TEL_IMU_HZ")
+        tel.add_stream(M.MAVLINK_MSG_ID_SCALED_IMU, lambda: [self.scaled_imu()], "TEL_IMU_HZ")
+
+    # -- runtime hooks -------------------------------------------------------------------------
+    def schedule(self, scheduler) -> None:
+        scheduler.every(LOG_PERIOD_S, self.logger.tick, "ulog")
+
+    def statustext(self, severity: int, text: str) -> None:
+        self.logger.statustext(severity, text)
+
+    def close(self) -> None:
+        self.logger.close()
+
+    # -- logs ----------------------------------------------------------------------------------
+    def finished_logs(self) -> list[Path]:
+        """Every ULog in the log folder (this run's and earlier ones), oldest first; the one
+        being written is left out."""
+        if not self.log_dir.is_dir():
+            return []
+        cur = self.logger.current
+        return sorted(p for p in self.log_dir.glob("*/*.ulg") if p != cur)
+
+    def _can_erase(self) -> str | None:
+        return "a flight log is being written (disarm first)" if self.logger.current else None
+
+    # -- IMU -----------------------------------------------------------------------------------
+    def _boot_us(self) -> int:
+        return int(self.rt.vehicle.time_s * 1e6)
+
+    def highres_imu(self) -> M.MAVLink_highres_imu_message:
+        """The simulated sensors as the estimator reads them (after any injected fault)."""
+        s = self.rt.vehicle.sensors
+        a, g, m = s.accel_m_s2, s.gyro_rad_s, s.mag_gauss
+        return M.MAVLink_highres_imu_message(
+            self._boot_us(),
+            *(_f(x) for x in a),
+            *(_f(x) for x in g),
+            *(_f(x) for x in m),
+            _f(s.baro_pressure_pa / 100.0),
+            0.0,
+            _f(s.baro_alt_m),
+            25.0,
+            0x1FFF & ~0x0400,  # every field but differential pressure
+            0,
+        )
+
+    def scaled_imu(self) -> M.MAVLink_scaled_imu_message:
+        s = self.rt.vehicle.sensors
+        a, g, m = s.accel_m_s2, s.gyro_rad_s, s.mag_gauss
+        mg = 1000.0 / 9.80665
+        return M.MAVLink_scaled_imu_message(
+            int(self.rt.vehicle.time_s * 1e3) & 0xFFFFFFFF,
+            *(_i16(x * mg) for x in a),
+            *(_i16(x * 1000.0) for x in g),
+            *(_i16(x * 1000.0) for x in m),
+            2500,  # 25.00 degC
+        )
+
+
+def _f(x: float) -> float:
+    x = float(x)
+    return x if math.isfinite(x) else 0.0
+
+
+def _i16(x: float) -> int:
+    x = float(x)
+    if not math.isfinite(x):
+        return 0
+    return max(-32767, min(32767, round(x)))
+
+
+def install(rt) -> Px4Services:
+    return Px4Services(rt)
