@@ -64,7 +64,12 @@ def build_parser() -> argparse.ArgumentParser:
     a("--preset", choices=("paper", "realistic"), help="vehicle parameters (default realistic)")
     a("--controller", choices=("fhybrid", "arst"), help="attitude controller (default fhybrid)")
     a("--params", metavar="FILE", help="persist parameters here (TOML, written atomically)")
-    a("--log", metavar="DIR", help="record every frame in and out to DIR/*.tlog")
+    a(
+        "--log",
+        metavar="DIR",
+        help="record every frame in and out to DIR/*.tlog (one per link) and flight logs "
+        "to DIR/DATE/*.ulg (default ULog folder: log/ beside --params)",
+    )
     a("--config", metavar="FILE.toml", help="read options from a TOML file ([sitl] table)")
     a(
         "--signing-key",

@@ -96,10 +96,10 @@ class Runtime:
         self._wall_epoch = time.time() - time.perf_counter()
         hook = None
         if cfg.log_dir is not None:
-            from autopilot.mavlink.tlog import TlogWriter
+            from autopilot.mavlink.tlog import TlogSet
 
             try:
-                self.tlog = TlogWriter(cfg.log_dir, sysid, self._clock_us)
+                self.tlog = TlogSet(cfg.log_dir, sysid, self._clock_us, self.links)
             except OSError as exc:
                 raise StartupError(str(exc)) from None
             hook = self.tlog.write

@@ -65,9 +65,10 @@ class Router:
         links: list[Link],
         sysid: int,
         compid: int = 1,
-        frame_hook: Callable[[bytes, bool], None] | None = None,
+        frame_hook: Callable[[bytes, bool, Link], None] | None = None,
     ) -> None:
-        """``frame_hook(raw, outgoing)`` sees every frame in and out (the tlog writer)."""
+        """``frame_hook(raw, outgoing, link)`` sees every frame in and out, with the link it
+        went over (the tlog writer keeps one file per link: each has its own sequence)."""
         self.links = links
         self.sysid = sysid
         self.compid = compid
@@ -120,7 +121,7 @@ class Router:
                 msgs = peer.decoder.feed(data, datagram=lk.datagram)
                 for msg in msgs:
                     if self.frame_hook is not None:
-                        self.frame_hook(msg.get_msgbuf(), False)
+                        self.frame_hook(msg.get_msgbuf(), False, lk)
                     self._dispatch(msg, peer, now_s)
                     n += 1
         return n
@@ -162,9 +163,8 @@ class Router:
             peer.link.send(buf, peer.address)
             self.stats.tx_frames += 1
             if hook is not None:
-                hook(buf, True)
+                hook(buf, True, peer.link)
             return
-        first = True
         for lk in self.links:
             addrs = [a for (lid, a) in self.peers if lid == id(lk)]
             if not addrs:
@@ -173,9 +173,8 @@ class Router:
             for a in addrs:
                 lk.send(buf, a)
             self.stats.tx_frames += 1
-            if first and hook is not None:
-                hook(buf, True)  # one copy per message: the tlog is the vehicle's view
-                first = False
+            if hook is not None:
+                hook(buf, True, lk)
 
     def statustext(self, severity: int, text: str, peer: Peer | None = None) -> None:
         """STATUSTEXT, split into 50-character chunks sharing one id when it is longer."""

@@ -2,6 +2,11 @@
 
 Each record is an 8-byte big-endian timestamp (microseconds since the Unix epoch) followed by
 the raw MAVLink frame, which is exactly what pymavlink's ``mavlogdump.py`` reads.
+
+One file per link (:class:`TlogSet`): each link numbers its frames with its own sequence
+counter (MAVLink sequences are per link), so a file holds exactly what a ground station on
+that link sent and received, and ``mavloss.py`` on it counts real loss only. The first link's
+file has the plain name; the others add the link's number and name.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ class TlogWriter:
         sysid: int,
         clock_us: Callable[[], int],
         flush_every: int = 2000,
+        suffix: str = "",
     ) -> None:
         directory = Path(directory)
         try:
@@ -36,11 +42,12 @@ class TlogWriter:
         except OSError as exc:
             raise OSError(f"cannot create --log directory {directory}: {exc}") from None
         stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime(clock_us() / 1e6))
-        path = directory / f"trirotor-{stamp}-sys{sysid}.tlog"
+        base = f"trirotor-{stamp}-sys{sysid}{suffix}"
+        path = directory / f"{base}.tlog"
         n = 1
         while path.exists():
             n += 1
-            path = directory / f"trirotor-{stamp}-sys{sysid}-{n}.tlog"
+            path = directory / f"{base}-{n}.tlog"
         self.path = path
         self._f = open(path, "wb", buffering=1 << 16)
         self._clock_us = clock_us
@@ -65,3 +72,35 @@ class TlogWriter:
         self._f.flush()
         os.fsync(self._f.fileno())
         self._f.close()
+
+
+class TlogSet:
+    """One :class:`TlogWriter` per link; ``write(frame, outgoing, link)`` is the router's
+    frame hook."""
+
+    def __init__(self, directory: Path, sysid: int, clock_us: Callable[[], int], links) -> None:
+        self.writers: dict[int, TlogWriter] = {}
+        try:
+            for i, lk in enumerate(links):
+                suffix = "" if i == 0 else f"-link{i + 1}-" + _safe(lk.name)
+                self.writers[id(lk)] = TlogWriter(directory, sysid, clock_us, suffix=suffix)
+        except OSError:
+            self.close()
+            raise
+
+    @property
+    def paths(self) -> list[Path]:
+        return [w.path for w in self.writers.values()]
+
+    def write(self, frame: bytes, outgoing: bool, link) -> None:
+        w = self.writers.get(id(link))
+        if w is not None:
+            w.write(frame, outgoing)
+
+    def close(self) -> None:
+        for w in self.writers.values():
+            w.close()
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in ".-" else "_" for c in name)

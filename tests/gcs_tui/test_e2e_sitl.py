@@ -264,7 +264,8 @@ def test_the_emulators_tlog_replays(sitl_factory, tmp_path):  # noqa: F811
     sitl = sitl_factory("--log", str(logdir))
     time.sleep(3.0)  # let it record a few seconds
     sitl.stop()
-    (log,) = logdir.glob("*.tlog")
+    # one tlog per link; the first link's (the GCS port) has the plain name
+    (log,) = [p for p in logdir.glob("*.tlog") if "-link" not in p.name]
     messages = read_tlog(log)
     kinds = {m.get_type() for _, m in messages}
     assert {"HEARTBEAT", "ATTITUDE", "DEBUG_VECT", "GLOBAL_POSITION_INT"} <= kinds
