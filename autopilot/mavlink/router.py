@@ -132,12 +132,13 @@ class Router:
         links: list[Link],
         sysid: int,
         compid: int = 1,
-        frame_hook: Callable[[bytes, bool], None] | None = None,
+        frame_hook: Callable[[bytes, bool, Link], None] | None = None,
         clock: Callable[[], float] = time.perf_counter,
         peer_timeout_s: float = PEER_TIMEOUT_S,
         input_budget_s: float = INPUT_BUDGET_S,
     ) -> None:
-        """``frame_hook(raw, outgoing)`` sees every frame in and out (the tlog writer);
+        """``frame_hook(raw, outgoing, link)`` sees every frame in and out, with the link it
+        went over (the tlog writer keeps one file per link: each has its own sequence);
         ``clock()`` is wall time in seconds, for peer expiry, rate limits and the input budget
         (tests inject a fake one)."""
         if not peer_timeout_s > 0:
@@ -294,7 +295,7 @@ class Router:
                 self._pending.pop(key, None)
                 peer = self._new_peer(lk, addr, dec)
             if self.frame_hook is not None and msg.get_msgId() != M.MAVLINK_MSG_ID_SETUP_SIGNING:
-                self.frame_hook(msg.get_msgbuf(), False)  # a secret key never goes to the log
+                self.frame_hook(msg.get_msgbuf(), False, lk)  # a secret key never goes to a log
             self._dispatch(msg, peer, now_s)
             n += 1
         return n
@@ -334,9 +335,8 @@ class Router:
             peer.link.send(buf, peer.address)
             self.stats.tx_frames += 1
             if hook is not None:
-                hook(buf, True)
+                hook(buf, True, peer.link)
             return
-        first = True
         for lk in self.links:
             lid = id(lk)
             addrs = [a for (pl, a) in self.peers if pl == lid]
@@ -346,9 +346,8 @@ class Router:
             for a in addrs:
                 lk.send(buf, a)
             self.stats.tx_frames += 1
-            if first and hook is not None:
-                hook(buf, True)  # one copy per message: the tlog is the vehicle's view
-                first = False
+            if hook is not None:
+                hook(buf, True, lk)
 
     def statustext(self, severity: int, text: str, peer: Peer | None = None) -> None:
         """STATUSTEXT, split into 50-character chunks sharing one id when it is longer."""
