@@ -309,8 +309,8 @@ class TelemetryService:
         else:
             want = max(1, round(us))
             fastest = math.ceil(1e6 / hi_hz) if hi_hz > 0 else want
-            slowest = math.floor(1e6 / lo_hz) if lo_hz > 0 else want
-            s.override_us = min(max(want, fastest), slowest)
+            slowest = math.floor(1e6 / lo_hz) if lo_hz > 0 else math.inf
+            s.override_us = int(min(max(want, fastest), slowest))
             if s.override_us != want:
                 text = (
                     f"message {mid} interval {want} us clamped to {s.override_us} us "

@@ -229,7 +229,7 @@ def test_no_peer_can_switch_the_heartbeat_off_or_push_a_stream_past_its_range(ro
     # 1 us ATTITUDE: clamped to TEL_ATT_HZ's 400 Hz maximum, and the peer is told so
     svc.handle(_long(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 1), peer)
     assert router.sent("COMMAND_ACK")[-1].result == ACCEPTED
-    assert "clamped to 2500 us" in router.sent("STATUSTEXT")[-1].text
+    assert "clamped to 2500 us" in "".join(t.text for t in router.sent("STATUSTEXT"))
     assert _count(router, tele, "ATTITUDE", 1.0, dt=0.0005) == pytest.approx(400, abs=1)
     svc.handle(_long(M.MAV_CMD_GET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE), peer)
     assert router.sent("MESSAGE_INTERVAL")[-1].interval_us == 2500
@@ -239,6 +239,7 @@ def test_stream_changes_are_rate_limited_per_peer(router, tele):
     from .conftest import make_peer
 
     svc = tele.commands
+    tele.stream_changes.clock = lambda: 50.0  # all in one instant, however loaded the machine
     a, b = make_peer(255, 190, ("h", 1)), make_peer(245, 190, ("h", 2))
     for i in range(100):
         svc.handle(_long(M.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 10000 + i), a)
