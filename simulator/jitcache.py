@@ -26,8 +26,13 @@ PACKAGES = ("simulator", "autopilot")
 """The packages whose sources define or call numba kernels (all files: a kernel also freezes
 the module constants it reads at compile time)."""
 
-KEEP = 8
-"""Versions kept side by side (about 3 MB each); older ones are removed when a new one starts."""
+KEEP = 32
+"""Versions kept side by side (about 3 MB each); the least recently used ones are removed when
+a new one starts. Several checkouts share the cache (worktrees, CI jobs): with 8, each edit in
+any of them evicted a version another was still running, whose next start then recompiled for
+7-35 s and overran the test harness's start timeout (issue 11, suite flakes)."""
+IN_USE_S = 3600.0
+"""A version used within this many seconds is never removed, whatever KEEP says."""
 
 
 def cache_root() -> Path:
@@ -57,6 +62,9 @@ def configure() -> Path | None:
     directory = cache_root() / "numba" / source_digest()
     if not directory.exists():
         _prune(directory.parent)
+    else:
+        with contextlib.suppress(OSError):
+            os.utime(directory)  # mark it used: pruning removes the least recently used
     os.environ["NUMBA_CACHE_DIR"] = str(directory)
     config = sys.modules.get("numba.core.config")
     if config is not None:
@@ -67,10 +75,15 @@ def configure() -> Path | None:
 
 
 def _prune(parent: Path) -> None:
-    """Best effort: keep the KEEP - 1 most recently used versions, making room for a new one."""
+    """Best effort: keep the KEEP - 1 most recently used versions, making room for a new one;
+    never one used in the last IN_USE_S seconds."""
+    import time
+
     with contextlib.suppress(OSError):
         versions = sorted(
             (p for p in parent.iterdir() if p.is_dir()), key=lambda p: p.stat().st_mtime
         )
+        now = time.time()
         for old in versions[: max(0, len(versions) - (KEEP - 1))]:
-            shutil.rmtree(old, ignore_errors=True)
+            if now - old.stat().st_mtime > IN_USE_S:
+                shutil.rmtree(old, ignore_errors=True)

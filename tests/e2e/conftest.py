@@ -14,7 +14,7 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -72,6 +72,7 @@ class SitlProcess:
 
 
 MAV_STATE_BOOT = 1
+START_TIMEOUT_S = 240.0  # only a hung process takes this long to be reported
 CLIENT_RCVBUF = 4 << 20  # bytes; the kernel caps it at net.core.rmem_max
 
 
@@ -131,11 +132,18 @@ def wait_sim_time(conn, seconds: float, timeout: float = 60.0) -> None:
     raise TimeoutError(f"{seconds} s of simulated time did not pass within {timeout} s")
 
 
-def wait_heartbeat(port: int, timeout: float = 20.0, listen: bool = True, ready: bool = True):
+def wait_heartbeat(
+    port: int,
+    timeout: float = 20.0,
+    listen: bool = True,
+    ready: bool = True,
+    alive: Callable[[], bool] | None = None,
+):
     """Open a pymavlink connection on ``port`` and wait for the vehicle's HEARTBEAT.
 
     ``ready=True`` skips the MAV_STATE_BOOT heartbeat the vehicle sends while it is still
-    loading, so the caller starts once the loop runs.
+    loading, so the caller starts once the loop runs. ``alive()`` False (the process exited)
+    ends the wait at once.
     """
     from pymavlink import mavutil
 
@@ -144,6 +152,8 @@ def wait_heartbeat(port: int, timeout: float = 20.0, listen: bool = True, ready:
     _roomy(conn)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
+        if alive is not None and not alive():
+            break
         if not listen:
             conn.mav.heartbeat_send(6, 8, 0, 0, 4)  # MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID
         msg = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.5)
@@ -217,11 +227,17 @@ def start_sitl(
     )
     sitl = SitlProcess(proc, gcs_port, api_port, listen_port, workdir, args, log_path)
     if wait:
+        # Wait for the event (the loop runs, or the process died), not for a time: a first
+        # start after a source change compiles the kernels (7 s idle, 35 s on a loaded
+        # machine), and a fixed 30 s limit made that a flake.
+        alive = lambda: proc.poll() is None  # noqa: E731
         try:
             if "--signing-key" in extra:  # unsigned senders get nothing: watch an --out
-                conn = wait_heartbeat(gcs_port, timeout=30.0, listen=True)
+                conn = wait_heartbeat(gcs_port, timeout=START_TIMEOUT_S, alive=alive)
             else:
-                conn = wait_heartbeat(listen_port, timeout=30.0, listen=False)
+                conn = wait_heartbeat(
+                    listen_port, timeout=START_TIMEOUT_S, listen=False, alive=alive
+                )
             conn.close()
         except TimeoutError:
             sitl.stop()

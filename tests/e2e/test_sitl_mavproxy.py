@@ -39,6 +39,14 @@ def _mavproxy(sitl, tmp_path):
     return child
 
 
+def _until_shown(child, name: str, value_re: str, tries: int = 20) -> None:
+    for _ in range(tries):
+        child.sendline(f"param show {name}")
+        if child.expect([rf"> {name}\s+{value_re}\r", rf"> {name}\s+\S+\r"], timeout=10) == 0:
+            return
+    raise AssertionError(f"MAVProxy never showed {name} = {value_re}")
+
+
 def test_mavproxy_online_params_set_arm_and_mode(sitl_factory, tmp_path):
     sitl = sitl_factory(speedup="1")
     child = _mavproxy(sitl, tmp_path)
@@ -48,9 +56,9 @@ def test_mavproxy_online_params_set_arm_and_mode(sitl_factory, tmp_path):
         n = int(child.match.group(1))
         assert n > 60
         child.sendline("param set SIM_WIND_N 2.5")
-        child.expect(r"SIM_WIND_N\s+2\.5")
-        child.sendline("param show SIM_WIND_N")
-        child.expect(r"SIM_WIND_N\s+2\.5")
+        # MAVProxy learns the value from the echo, which goes out once it is on disk: ask
+        # until its cache has it (the typed command line itself also reads "SIM_WIND_N 2.5")
+        _until_shown(child, "SIM_WIND_N", r"2\.5")
         child.sendline("param set SIM_WIND_N 999")  # out of range: refused, value unchanged
         child.expect("refused SIM_WIND_N")
         child.sendline("arm throttle")

@@ -63,3 +63,13 @@ def test_old_versions_are_pruned(tmp_path):
     jitcache._prune(parent)
     left = sorted(p.name for p in parent.iterdir())
     assert left == [f"v{i:02d}" for i in range(4, jitcache.KEEP + 3)]  # KEEP - 1 newest
+
+
+def test_a_version_in_use_by_another_checkout_is_not_pruned(tmp_path):
+    # Six worktrees shared ~/.cache: every edit anywhere evicted the oldest of 8 versions,
+    # often one a running test suite still used (it recompiled and its starts timed out).
+    parent = tmp_path / "numba"
+    for i in range(jitcache.KEEP + 3):
+        (parent / f"v{i:02d}").mkdir(parents=True)  # all used just now
+    jitcache._prune(parent)
+    assert len(list(parent.iterdir())) == jitcache.KEEP + 3
