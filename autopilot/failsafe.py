@@ -1,8 +1,8 @@
 """Failsafe monitor: GCS link loss, low battery, lost motor -> a mode to switch to, and a message.
 
-Pure: the vehicle glue (``autopilot/navigation.py``) feeds it numbers each slow tick and acts on
-the :class:`FailsafeEvent` it returns (switch mode, STATUSTEXT). Offboard setpoint loss is
-handled by the vehicle itself (``COM_OF_LOSS_T``/``COM_OBL_ACT``).
+Pure: the vehicle glue (``autopilot/navigation/vehicle_navigator.py``) feeds it numbers each
+slow tick and acts on the :class:`FailsafeEvent` it returns (switch mode, STATUSTEXT). Offboard
+setpoint loss is handled by the vehicle itself (``COM_OF_LOSS_T``/``COM_OBL_ACT``).
 
 Parameters (PX4 names and meanings):
 
@@ -24,12 +24,13 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from autopilot.core import FlightMode, Severity
+
 MOTOR_CHECK_MIN_RAD_S = 150.0
 MOTOR_CONFIRM_S = 0.3
-# MAV_SEVERITY values
-CRITICAL, WARNING, INFO = 2, 4, 6
 
-_DLL_ACTION = {1: "AUTO.LOITER", 2: "AUTO.RTL", 3: "AUTO.LAND"}
+#: NAV_DLL_ACT (PX4 values of the parameter) -> the mode to switch to
+_DLL_ACTION = {1: FlightMode.AUTO_LOITER, 2: FlightMode.AUTO_RTL, 3: FlightMode.AUTO_LAND}
 
 
 @dataclass(frozen=True)
@@ -57,8 +58,8 @@ class FailsafeEvent:
     only tell), the STATUSTEXT severity and text."""
 
     kind: str
-    mode: str | None
-    severity: int
+    mode: FlightMode | None
+    severity: Severity
     text: str
 
 
@@ -98,13 +99,15 @@ class FailsafeMonitor:
         if "gcs_link" in self.active:
             if not lost:
                 self.active.discard("gcs_link")
-                return [FailsafeEvent("gcs_link_regained", None, INFO, "GCS link regained")]
+                return [
+                    FailsafeEvent("gcs_link_regained", None, Severity.INFO, "GCS link regained")
+                ]
             return []
         if lost and action in _DLL_ACTION and x.in_air:
             self.active.add("gcs_link")
             mode = _DLL_ACTION[action]
-            text = f"Failsafe: GCS link lost for {silent_s:.0f} s (COM_DL_LOSS_T), {mode}"
-            return [FailsafeEvent("gcs_link", mode, CRITICAL, text)]
+            text = f"Failsafe: GCS link lost for {silent_s:.0f} s (COM_DL_LOSS_T), {mode.label}"
+            return [FailsafeEvent("gcs_link", mode, Severity.CRITICAL, text)]
         return []
 
     def _battery(self, x: FailsafeInputs) -> list[FailsafeEvent]:
@@ -116,16 +119,16 @@ class FailsafeMonitor:
         pct = f"{rem * 100:.0f}%"
         if rem < crit and "battery_critical" not in self.active:
             self.active.update(("battery_critical", "battery_low"))
-            mode = "AUTO.LAND" if act == 1 and x.in_air else None
+            mode = FlightMode.AUTO_LAND if act == 1 and x.in_air else None
             tail = ", landing" if mode else ""
             text = f"Failsafe: battery critical ({pct}, BAT_CRIT_THR){tail}"
-            return [FailsafeEvent("battery_critical", mode, CRITICAL, text)]
+            return [FailsafeEvent("battery_critical", mode, Severity.CRITICAL, text)]
         if rem < low and "battery_low" not in self.active:
             self.active.add("battery_low")
-            mode = "AUTO.RTL" if act == 1 and x.in_air else None
+            mode = FlightMode.AUTO_RTL if act == 1 and x.in_air else None
             tail = ", returning to launch" if mode else ""
             text = f"Failsafe: battery low ({pct}, BAT_LOW_THR){tail}"
-            return [FailsafeEvent("battery_low", mode, WARNING, text)]
+            return [FailsafeEvent("battery_low", mode, Severity.WARNING, text)]
         return []
 
     def _motors(self, x: FailsafeInputs) -> list[FailsafeEvent]:
@@ -143,9 +146,9 @@ class FailsafeMonitor:
                 continue
             if x.now_s - since >= MOTOR_CONFIRM_S and key not in self.active:
                 self.active.add(key)
-                mode = "AUTO.LAND" if x.in_air else None
+                mode = FlightMode.AUTO_LAND if x.in_air else None
                 text = f"Failsafe: motor {i + 1} failure ({w:.0f} of {cmd:.0f} rad/s), " + (
                     "landing, best effort" if mode else "on the ground"
                 )
-                events.append(FailsafeEvent(key, mode, CRITICAL, text))
+                events.append(FailsafeEvent(key, mode, Severity.CRITICAL, text))
         return events

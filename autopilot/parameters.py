@@ -62,7 +62,7 @@ class ParamDef:
 
 
 def param_def(name, default, lo, hi, units, desc, integer=False, choices=(), group=""):
-    """A ParamDef from plain numbers (the tables below and in autopilot/nav_params.py)."""
+    """A ParamDef from plain numbers (the tables below and in autopilot/navigation/params.py)."""
     return ParamDef(
         name, float(default), float(lo), float(hi), units, desc, integer, group, choices
     )

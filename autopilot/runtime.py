@@ -26,10 +26,12 @@ from pathlib import Path
 import numpy as np
 
 from autopilot.config import Config
+from autopilot.core import FlightMode, Severity
 from autopilot.mavlink.codec import M
 from autopilot.mavlink.link import LinkError, open_link
-from autopilot.mavlink.modes import STABILIZED
+from autopilot.mavlink.modes import custom_mode
 from autopilot.mavlink.router import Router
+from autopilot.mavlink.vocabulary import MAV_SEVERITY
 from autopilot.parameters import ParamsError, ParamStore
 
 # The simulator, the controller and the services import numba and compile/load kernels; they
@@ -66,7 +68,7 @@ class Runtime:
         self.store = ParamStore()
         # The navigator's parameters (RTL_*, NAV_*, MPC_* ...) exist before a params file or
         # the config's [params] are applied, so they persist like every other parameter.
-        from autopilot.nav_params import register_params
+        from autopilot.navigation.params import register_params
 
         register_params(self.store)
         for name, value in cfg.initial_params:
@@ -121,7 +123,7 @@ class Runtime:
                 15,
                 12,
                 M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                STABILIZED.custom_mode,
+                custom_mode(FlightMode.STABILIZED),
                 M.MAV_STATE_BOOT,
                 3,
             )
@@ -212,12 +214,12 @@ class Runtime:
         self._prearm_last: tuple[str, ...] = ()
 
     # -- events --------------------------------------------------------------------------------
-    def notify(self, severity: int, text: str) -> None:
+    def notify(self, severity: Severity, text: str) -> None:
         """Tell every client (STATUSTEXT) and the console."""
         t = self.vehicle.time_s if hasattr(self, "vehicle") else 0.0
         self.log(f"[{t:9.3f}] {SEVERITY_NAMES[severity]:6s} {text}")
         if self.router is not None:
-            self.router.statustext(severity, text)
+            self.router.statustext(MAV_SEVERITY[severity], text)
 
     def _handler_error(self, text: str) -> None:
         import traceback
@@ -227,21 +229,21 @@ class Runtime:
     def _prearm_announce(self, t_s: float) -> None:
         why = tuple(self.vehicle.prearm_failures()) if not self.vehicle.armed else ()
         if why != self._prearm_last and why:
-            self.notify(M.MAV_SEVERITY_WARNING, "prearm: " + "; ".join(why))
+            self.notify(Severity.WARNING, "prearm: " + "; ".join(why))
         self._prearm_last = why
 
     def _rate_changed(self, name: str, value: float) -> None:
         ts = 1.0 / value
         if not _divides(self.scheduler.base_dt_s, ts):
             self.notify(
-                M.MAV_SEVERITY_NOTICE,
+                Severity.NOTICE,
                 f"CTL_RATE_HZ {value:g} needs a finer physics step: applies after restart",
             )
             return
         self.scheduler.set_period(self.control_task, ts)
         self.vehicle.ts_s = ts
         if self.vehicle.rebuild_controller():
-            self.notify(M.MAV_SEVERITY_INFO, f"control rate now {value:g} Hz")
+            self.notify(Severity.INFO, f"control rate now {value:g} Hz")
 
     def _clock_us(self) -> int:
         return int((self._wall_epoch + time.perf_counter()) * 1e6)

@@ -22,12 +22,12 @@ import math
 import numpy as np
 
 from autopilot.control import Measurement
+from autopilot.core import FlightMode
 from autopilot.estimator import Estimate
 from autopilot.geo import DEFAULT_HOME, Home
-from autopilot.mavlink import modes as md
-from autopilot.mission_items import MissionStore
-from autopilot.nav_params import register_params
-from autopilot.navigation import VehicleNavigator
+from autopilot.navigation.mission_items import MissionStore
+from autopilot.navigation.params import register_params
+from autopilot.navigation.vehicle_navigator import VehicleNavigator
 from autopilot.parameters import ParamStore
 from autopilot.vehicle import ManualInput, OffboardTarget, Vehicle
 from simulator import Simulation, load_params
@@ -83,7 +83,7 @@ class Flight:
     def hover(self, ground_s: float = 0.2) -> None:
         """Sit disarmed for ``ground_s`` (the estimator's ground phase), arm, climb to 5 m."""
         v = self.v
-        v.set_mode(md.ALTCTL)
+        v.set_mode(FlightMode.ALTCTL)
         self.run(ground_s)
         assert v.arm().ok
         self.run(2.5, lambda t: v.set_manual_input(ManualInput(0, 0, 0, 1.0, t)))
@@ -118,7 +118,7 @@ def roll_step(
         v.set_offboard_target(OffboardTarget((target, 0.0, 0.0), thr, (None,) * 3, True, t))
 
     stream(f.k * v.ts_s)
-    assert v.set_mode(md.OFFBOARD).ok
+    assert v.set_mode(FlightMode.OFFBOARD).ok
     t0 = f.k * v.ts_s
 
     def rec(t: float) -> None:
@@ -144,11 +144,11 @@ def goto(noise: bool, dist_m: float = 20.0) -> dict:
     f = Flight(noise, seed=1)
     v = f.v
     f.run(1.0)
-    assert v.set_mode(md.AUTO_LOITER).ok and v.arm().ok
+    assert v.set_mode(FlightMode.AUTO_LOITER).ok and v.arm().ok
     f.nav.takeoff(v, 10.0)
     for _ in range(400):
         f.run(0.05)
-        if v.mode.name == "AUTO.LOITER" and -f.sim.truth().position_ned_m[2] > 9.5:
+        if v.mode == FlightMode.AUTO_LOITER and -f.sim.truth().position_ned_m[2] > 9.5:
             break
     f.run(3.0)
     lat, lon, _ = HOME.ned_to_geodetic(dist_m, 0.0, 0.0)

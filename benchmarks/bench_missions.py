@@ -27,9 +27,10 @@ sys.path.insert(0, str(REPO))
 
 def bench_kernels() -> None:
     from autopilot.control.guidance import Guidance, GuidanceTarget, NavState
+    from autopilot.core import FlightMode
     from autopilot.geo import DEFAULT_HOME, Home
-    from autopilot.mission_items import MissionItem, MissionStore
-    from autopilot.navigator import Navigator
+    from autopilot.navigation.mission_items import MissionItem, MissionStore
+    from autopilot.navigation.navigator import Navigator
 
     g = Guidance()
     st = NavState((1.0, 2.0, -10.0), (0.5, 0.1, 0.0), (0.01, -0.02, 0.3))
@@ -44,7 +45,7 @@ def bench_kernels() -> None:
     lat, lon, _ = home.ned_to_geodetic(30.0, 5.0, 0.0)
     store.replace([MissionItem(0, 6, 16, x=round(lat * 1e7), y=round(lon * 1e7), z=12.0)])
     nav = Navigator(store, home)
-    nav.activate("AUTO.MISSION", st, False)
+    nav.activate(FlightMode.AUTO_MISSION, st, False)
     t0 = time.perf_counter()
     for k in range(n):
         nav.step(st, False, True, k * 0.05)
@@ -54,12 +55,12 @@ def bench_kernels() -> None:
 
 
 def bench_flight() -> None:
-    from autopilot import mission_items as mi
+    from autopilot.core import FlightMode
     from autopilot.geo import DEFAULT_HOME, Home
-    from autopilot.mavlink import modes as md
-    from autopilot.mission_items import MissionItem, MissionStore
-    from autopilot.nav_params import register_params
-    from autopilot.navigation import VehicleNavigator
+    from autopilot.navigation import mission_items as mi
+    from autopilot.navigation.mission_items import MissionItem, MissionStore
+    from autopilot.navigation.params import register_params
+    from autopilot.navigation.vehicle_navigator import VehicleNavigator
     from autopilot.parameters import ParamStore
     from autopilot.vehicle import Vehicle
     from simulator import Simulation, load_params
@@ -110,7 +111,7 @@ def bench_flight() -> None:
                     return
 
     run(1.0)
-    v.set_mode(md.AUTO_MISSION)
+    v.set_mode(FlightMode.AUTO_MISSION)
     v.arm()
     t_start = t
     w0 = time.perf_counter()

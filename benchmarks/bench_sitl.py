@@ -255,13 +255,13 @@ def bench_lateness(seconds: float = 20.0) -> None:
 def bench_breakdown(ticks: int = 3000) -> None:
     from autopilot.config import build_config
     from autopilot.control import Measurement
-    from autopilot.mavlink import modes as md
+    from autopilot.core import FlightMode
     from autopilot.runtime import Runtime
 
     rt = Runtime(build_config({"out": ["udp:127.0.0.1:9"], "speedup": "max", "quiet": True}))
     rt.scheduler.run(until_s=0.5)
     v, sim = rt.vehicle, rt.sim
-    v.set_mode(md.ALTCTL)
+    v.set_mode(FlightMode.ALTCTL)
     v.arm()
     pc = time.perf_counter
     acc = np.zeros(5)

@@ -31,7 +31,7 @@ def fly(preset: str, controller: str) -> tuple[np.ndarray, str]:
     and how it ended ("completed", or the error that stopped it: a flight that diverges is
     still a trajectory to reproduce bit for bit)."""
     from autopilot.config import build_config
-    from autopilot.mavlink import modes as md
+    from autopilot.core import FlightMode
     from autopilot.runtime import Runtime
     from autopilot.vehicle import ManualInput, OffboardTarget
 
@@ -88,7 +88,7 @@ def fly(preset: str, controller: str) -> tuple[np.ndarray, str]:
     ending = "completed"
     try:
         run_to(2.0)  # disarmed at rest: the estimator learns its biases
-        v.set_mode(md.ALTCTL)
+        v.set_mode(FlightMode.ALTCTL)
         res = v.arm()
         if not res.ok:
             raise RuntimeError(f"{preset}/{controller}: arming refused: {res.text}")
@@ -99,7 +99,7 @@ def fly(preset: str, controller: str) -> tuple[np.ndarray, str]:
         run_to(15.0, (0.0, 0.0, 0.0, 0.5))
         d = math.radians
         offboard((0.0, 0.0, 0.0), None, (None, None, None), True, 15.5)
-        res = v.set_mode(md.OFFBOARD)
+        res = v.set_mode(FlightMode.OFFBOARD)
         if not res.ok:
             raise RuntimeError(f"{preset}/{controller}: OFFBOARD refused: {res.text}")
         offboard((d(8), 0.0, 0.0), None, (None, None, None), True, 18.0)

@@ -166,13 +166,14 @@ def install_vehicle_commands(commands: CommandService, vehicle) -> None:
     """Arming, mode changes and flight termination, answered by ``vehicle``
     (an :class:`autopilot.vehicle.Vehicle`)."""
     from autopilot.mavlink.modes import mode_from_px4
+    from autopilot.mavlink.vocabulary import MAV_RESULT
 
     def arm_disarm(cmd: Command, peer: Peer) -> Result:
         if not cmd.given(1) or cmd.p(1) not in (0.0, 1.0):
             return Result(DENIED, text="ARM_DISARM: param1 must be 1 (arm) or 0 (disarm)")
         force = cmd.given(2) and cmd.p(2) in (21196.0, 2989.0)
         res = vehicle.arm(force) if cmd.p(1) == 1.0 else vehicle.disarm(force)
-        return Result(res.result, text=res.text)
+        return Result(MAV_RESULT[res.code], text=res.text)
 
     def do_set_mode(cmd: Command, peer: Peer) -> Result:
         if not cmd.given(1) or not cmd.given(2):
@@ -188,13 +189,13 @@ def install_vehicle_commands(commands: CommandService, vehicle) -> None:
         if mode is None:
             return Result(DENIED, text=f"DO_SET_MODE: unknown PX4 mode {int(main)}/{int(sub)}")
         res = vehicle.set_mode(mode)
-        return Result(res.result, text=res.text)
+        return Result(MAV_RESULT[res.code], text=res.text)
 
     def terminate(cmd: Command, peer: Peer) -> Result:
         if not cmd.given(1) or cmd.p(1) <= 0.5:
             return Result(ACCEPTED)
         res = vehicle.disarm(force=True)
-        return Result(res.result, text="flight termination: motors stopped")
+        return Result(MAV_RESULT[res.code], text="flight termination: motors stopped")
 
     commands.register(M.MAV_CMD_COMPONENT_ARM_DISARM, arm_disarm)
     commands.register(M.MAV_CMD_DO_SET_MODE, do_set_mode)

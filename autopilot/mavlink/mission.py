@@ -14,7 +14,7 @@ Behaviour, following https://mavlink.io/en/services/mission.html and PX4's imple
 - Upload: MISSION_COUNT -> MISSION_REQUEST_INT 0..n-1, re-requested every ``retry_s`` of
   silence; after ``timeout_s`` without progress the upload is cancelled
   (MISSION_ACK OPERATION_CANCELLED). Every item is validated on arrival
-  (:func:`autopilot.mission_items.validate_item`): an item we would not execute ends the
+  (:func:`autopilot.navigation.mission_items.validate_item`): an item we would not execute ends the
   upload with MAV_MISSION_UNSUPPORTED (or the specific error) and nothing is stored. The new
   mission replaces the old one only when the last item arrived and the whole mission checked
   out: a broken upload leaves the old mission untouched.
@@ -34,8 +34,8 @@ from typing import Any
 
 from pymavlink.dialects.v20 import all as mavlink
 
-from autopilot import mission_items as mi
-from autopilot.mission_items import MissionItem, MissionStore
+from autopilot.navigation import mission_items as mi
+from autopilot.navigation.mission_items import MissionItem, MissionStore
 
 Peer = Hashable
 Outgoing = tuple[Any, Peer | None]  # (pymavlink message, peer or None = every peer)

@@ -1,14 +1,16 @@
-"""PX4 custom-mode encoding and the MAVLink standard-modes table.
+"""PX4 custom-mode encoding of the core's :class:`~autopilot.core.FlightMode`.
 
 Three clients read flight modes from the HEARTBEAT: MAVSDK (PX4 decoding for every non-ArduPilot
 autopilot), pymavlink/MAVProxy (PX4 table when the autopilot is MAV_AUTOPILOT_PX4) and QGC's PX4
 plugin. They all decode ``custom_mode`` the PX4 way: main mode in byte 2, sub mode in byte 3.
+This module is the only place that knows those numbers.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from enum import IntEnum
+
+from autopilot.core import FLYABLE_MODES, FlightMode
 
 
 class MainMode(IntEnum):
@@ -34,53 +36,29 @@ class AutoSubMode(IntEnum):
     LAND = 6
 
 
-@dataclass(frozen=True, slots=True)
-class FlightMode:
-    """One flight mode: PX4 (main, sub) plus its user-facing name."""
+#: PX4's (main, sub) for every mode.
+PX4_CODE: dict[FlightMode, tuple[int, int]] = {
+    FlightMode.MANUAL: (MainMode.MANUAL, 0),
+    FlightMode.STABILIZED: (MainMode.STABILIZED, 0),
+    FlightMode.ALTCTL: (MainMode.ALTCTL, 0),
+    FlightMode.POSCTL: (MainMode.POSCTL, 0),
+    FlightMode.OFFBOARD: (MainMode.OFFBOARD, 0),
+    FlightMode.ACRO: (MainMode.ACRO, 0),
+    FlightMode.AUTO_READY: (MainMode.AUTO, AutoSubMode.READY),
+    FlightMode.AUTO_TAKEOFF: (MainMode.AUTO, AutoSubMode.TAKEOFF),
+    FlightMode.AUTO_LOITER: (MainMode.AUTO, AutoSubMode.LOITER),
+    FlightMode.AUTO_MISSION: (MainMode.AUTO, AutoSubMode.MISSION),
+    FlightMode.AUTO_RTL: (MainMode.AUTO, AutoSubMode.RTL),
+    FlightMode.AUTO_LAND: (MainMode.AUTO, AutoSubMode.LAND),
+}
 
-    name: str
-    main: int
-    sub: int = 0
+#: Every mode the vehicle knows by name (whether or not it can enter it right now), in the
+#: order AVAILABLE_MODES lists them.
+ALL_MODES: tuple[FlightMode, ...] = FLYABLE_MODES
 
-    @property
-    def custom_mode(self) -> int:
-        """The HEARTBEAT ``custom_mode`` word: main in byte 2, sub in byte 3."""
-        return encode_custom_mode(self.main, self.sub)
-
-    @property
-    def is_auto(self) -> bool:
-        return self.main == MainMode.AUTO
-
-
-MANUAL = FlightMode("MANUAL", MainMode.MANUAL)
-STABILIZED = FlightMode("STABILIZED", MainMode.STABILIZED)
-ALTCTL = FlightMode("ALTCTL", MainMode.ALTCTL)
-POSCTL = FlightMode("POSCTL", MainMode.POSCTL)
-OFFBOARD = FlightMode("OFFBOARD", MainMode.OFFBOARD)
-ACRO = FlightMode("ACRO", MainMode.ACRO)
-AUTO_READY = FlightMode("AUTO.READY", MainMode.AUTO, AutoSubMode.READY)
-AUTO_TAKEOFF = FlightMode("AUTO.TAKEOFF", MainMode.AUTO, AutoSubMode.TAKEOFF)
-AUTO_LOITER = FlightMode("AUTO.LOITER", MainMode.AUTO, AutoSubMode.LOITER)
-AUTO_MISSION = FlightMode("AUTO.MISSION", MainMode.AUTO, AutoSubMode.MISSION)
-AUTO_RTL = FlightMode("AUTO.RTL", MainMode.AUTO, AutoSubMode.RTL)
-AUTO_LAND = FlightMode("AUTO.LAND", MainMode.AUTO, AutoSubMode.LAND)
-
-#: Every mode the vehicle knows by name (whether or not it can enter it right now).
-ALL_MODES: tuple[FlightMode, ...] = (
-    MANUAL,
-    STABILIZED,
-    ALTCTL,
-    POSCTL,
-    OFFBOARD,
-    AUTO_TAKEOFF,
-    AUTO_LOITER,
-    AUTO_MISSION,
-    AUTO_RTL,
-    AUTO_LAND,
-)
-
-_BY_NAME = {m.name: m for m in (*ALL_MODES, ACRO, AUTO_READY)}
-_BY_CODE = {(m.main, m.sub): m for m in (*ALL_MODES, ACRO, AUTO_READY)}
+_BY_CODE = {code: m for m, code in PX4_CODE.items()}
+#: ``custom_mode`` word of every mode (computed once: the HEARTBEAT reads it at 1 Hz and up).
+_CUSTOM: dict[FlightMode, int] = {}
 
 
 def encode_custom_mode(main: int, sub: int = 0) -> int:
@@ -93,9 +71,14 @@ def decode_custom_mode(custom_mode: int) -> tuple[int, int]:
     return (int(custom_mode) >> 16) & 0xFF, (int(custom_mode) >> 24) & 0xFF
 
 
-def mode_by_name(name: str) -> FlightMode:
-    """Look a mode up by its PX4 name (``"OFFBOARD"``, ``"AUTO.LOITER"``); KeyError if unknown."""
-    return _BY_NAME[name.strip().upper()]
+def custom_mode(mode: FlightMode) -> int:
+    """The HEARTBEAT ``custom_mode`` word of ``mode``."""
+    return _CUSTOM[mode]
+
+
+def px4_code(mode: FlightMode) -> tuple[int, int]:
+    """PX4's ``(main, sub)`` of ``mode``."""
+    return PX4_CODE[mode]
 
 
 def mode_from_px4(main: int, sub: int = 0) -> FlightMode | None:
@@ -112,3 +95,6 @@ def mode_from_px4(main: int, sub: int = 0) -> FlightMode | None:
 def mode_from_custom(custom_mode: int) -> FlightMode | None:
     """The mode for a HEARTBEAT ``custom_mode`` word."""
     return mode_from_px4(*decode_custom_mode(custom_mode))
+
+
+_CUSTOM.update({m: encode_custom_mode(*code) for m, code in PX4_CODE.items()})

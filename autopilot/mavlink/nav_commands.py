@@ -19,14 +19,16 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from autopilot import mission_items as mi
+from autopilot.core import FlightMode, LandedState, Outcome
 from autopilot.mavlink import modes as md
 from autopilot.mavlink.codec import M
 from autopilot.mavlink.commands import ACCEPTED, DENIED, FAILED, Command, Result
 from autopilot.mavlink.mission import MissionProtocol
 from autopilot.mavlink.standard_modes import StandardModesService
-from autopilot.mission_items import MissionStore
-from autopilot.navigation import ON_GROUND, VehicleNavigator
+from autopilot.mavlink.vocabulary import MAV_RESULT
+from autopilot.navigation import mission_items as mi
+from autopilot.navigation.mission_items import MissionStore
+from autopilot.navigation.vehicle_navigator import VehicleNavigator
 
 _AMSL_FRAMES = {M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT}
 INT32_MAX = 2**31 - 1
@@ -87,9 +89,9 @@ class GcsLinkWatch:
         return self.clock(), self.last_heard_s
 
 
-def _result(res: Any) -> Result:
-    """A vehicle Result (result, text) as a command Result."""
-    return Result(int(res.result), text=res.text)
+def _result(res: Outcome) -> Result:
+    """The vehicle's Outcome as a command Result."""
+    return Result(MAV_RESULT[res.code], text=res.text)
 
 
 class NavCommands:
@@ -119,11 +121,11 @@ class NavCommands:
         it; the vehicle's own handler treats a same-mode request as done. Everything else goes
         to the vehicle's handler.
         """
-        hold = (md.MainMode.AUTO, md.AutoSubMode.LOITER)
+        hold = md.px4_code(FlightMode.AUTO_LOITER)
         base = cmd.p(1) if cmd.given(1) else 0.0
         requested = (cmd.p(2), cmd.p(3)) if cmd.given(2) and cmd.given(3) else None
         if (
-            self.vehicle.mode.name == "AUTO.LOITER"
+            self.vehicle.mode == FlightMode.AUTO_LOITER
             and int(base) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
             and requested == hold
         ):
@@ -148,14 +150,14 @@ class NavCommands:
         return _result(self.navigator.takeoff(v, alt))
 
     def land(self, cmd: Command, peer: Any) -> Result:
-        return _result(self.vehicle.set_mode(md.AUTO_LAND))
+        return _result(self.vehicle.set_mode(FlightMode.AUTO_LAND))
 
     def rtl(self, cmd: Command, peer: Any) -> Result:
-        return _result(self.vehicle.set_mode(md.AUTO_RTL))
+        return _result(self.vehicle.set_mode(FlightMode.AUTO_RTL))
 
     def reposition(self, cmd: Command, peer: Any) -> Result:
         v = self.vehicle
-        if not v.armed or v.landed_state == ON_GROUND:
+        if not v.armed or v.landed_state == LandedState.ON_GROUND:
             return Result(DENIED, text="reposition refused: take off first")
         if cmd.is_int:
             # COMMAND_INT has no NaN for x/y: INT32_MAX (MAVLink's "unset") or 0/0 keep the
@@ -207,7 +209,7 @@ class NavCommands:
         if store.state == mi.STATE_COMPLETE:
             store.current = 0
             store.state = mi.STATE_NOT_STARTED
-        return _result(self.vehicle.set_mode(md.AUTO_MISSION))
+        return _result(self.vehicle.set_mode(FlightMode.AUTO_MISSION))
 
     def set_mission_current(self, cmd: Command, peer: Any) -> Result:
         seq = cmd.p(1)
@@ -220,11 +222,11 @@ class NavCommands:
 
     def pause_continue(self, cmd: Command, peer: Any) -> Result:
         if cmd.p(1) == 0:
-            return _result(self.vehicle.set_mode(md.AUTO_LOITER))
+            return _result(self.vehicle.set_mode(FlightMode.AUTO_LOITER))
         if cmd.p(1) == 1:
-            if self.vehicle.mode.name == "AUTO.MISSION":
+            if self.vehicle.mode == FlightMode.AUTO_MISSION:
                 return Result(ACCEPTED)
-            return _result(self.vehicle.set_mode(md.AUTO_MISSION))
+            return _result(self.vehicle.set_mode(FlightMode.AUTO_MISSION))
         return Result(FAILED, text="DO_PAUSE_CONTINUE param1 must be 0 or 1")
 
 

@@ -16,10 +16,11 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from autopilot.mavlink import modes as md
+from autopilot.core import FlightMode, Outcome
 from autopilot.mavlink.codec import M
 from autopilot.mavlink.commands import ACCEPTED, DENIED, UNSUPPORTED, Result
-from autopilot.mavlink.modes import FlightMode
+from autopilot.mavlink.modes import ALL_MODES, custom_mode
+from autopilot.mavlink.vocabulary import MAV_RESULT
 
 REQUEST_MESSAGE = M.MAV_CMD_REQUEST_MESSAGE
 DO_SET_STANDARD_MODE = 262  # MAV_CMD_DO_SET_STANDARD_MODE (development.xml)
@@ -28,52 +29,52 @@ CURRENT_MODE_ID = M.MAVLINK_MSG_ID_CURRENT_MODE
 AVAILABLE_MODES_MONITOR_ID = 437
 
 #: PX4's mapping of its modes to MAV_STANDARD_MODE (modes without one are NON_STANDARD = 0).
-STANDARD_MODE_OF: dict[str, int] = {
-    "POSCTL": M.MAV_STANDARD_MODE_POSITION_HOLD,
-    "ALTCTL": M.MAV_STANDARD_MODE_ALTITUDE_HOLD,
-    "AUTO.RTL": M.MAV_STANDARD_MODE_SAFE_RECOVERY,
-    "AUTO.MISSION": M.MAV_STANDARD_MODE_MISSION,
-    "AUTO.LAND": M.MAV_STANDARD_MODE_LAND,
-    "AUTO.TAKEOFF": M.MAV_STANDARD_MODE_TAKEOFF,
+STANDARD_MODE_OF: dict[FlightMode, int] = {
+    FlightMode.POSCTL: M.MAV_STANDARD_MODE_POSITION_HOLD,
+    FlightMode.ALTCTL: M.MAV_STANDARD_MODE_ALTITUDE_HOLD,
+    FlightMode.AUTO_RTL: M.MAV_STANDARD_MODE_SAFE_RECOVERY,
+    FlightMode.AUTO_MISSION: M.MAV_STANDARD_MODE_MISSION,
+    FlightMode.AUTO_LAND: M.MAV_STANDARD_MODE_LAND,
+    FlightMode.AUTO_TAKEOFF: M.MAV_STANDARD_MODE_TAKEOFF,
 }
 
 #: The names PX4 gives its modes in AVAILABLE_MODES (QGC shows these for non-standard modes).
-DISPLAY_NAME: dict[str, str] = {
-    "MANUAL": "Manual",
-    "STABILIZED": "Stabilized",
-    "ALTCTL": "Altitude",
-    "POSCTL": "Position",
-    "OFFBOARD": "Offboard",
-    "AUTO.TAKEOFF": "Takeoff",
-    "AUTO.LOITER": "Hold",
-    "AUTO.MISSION": "Mission",
-    "AUTO.RTL": "Return",
-    "AUTO.LAND": "Land",
+DISPLAY_NAME: dict[FlightMode, str] = {
+    FlightMode.MANUAL: "Manual",
+    FlightMode.STABILIZED: "Stabilized",
+    FlightMode.ALTCTL: "Altitude",
+    FlightMode.POSCTL: "Position",
+    FlightMode.OFFBOARD: "Offboard",
+    FlightMode.AUTO_TAKEOFF: "Takeoff",
+    FlightMode.AUTO_LOITER: "Hold",
+    FlightMode.AUTO_MISSION: "Mission",
+    FlightMode.AUTO_RTL: "Return",
+    FlightMode.AUTO_LAND: "Land",
 }
 
 #: Modes a user cannot select directly (entered by a command or by the vehicle itself).
-NOT_USER_SELECTABLE: frozenset[str] = frozenset({"AUTO.TAKEOFF"})
-ADVANCED: frozenset[str] = frozenset({"OFFBOARD"})
+NOT_USER_SELECTABLE: frozenset[FlightMode] = frozenset({FlightMode.AUTO_TAKEOFF})
+ADVANCED: frozenset[FlightMode] = frozenset({FlightMode.OFFBOARD})
 
 
-def available_modes(modes: tuple[FlightMode, ...] = md.ALL_MODES) -> list[Any]:
+def available_modes(modes: tuple[FlightMode, ...] = ALL_MODES) -> list[Any]:
     """One AVAILABLE_MODES message per mode, indices 1..N."""
     out = []
     n = len(modes)
     for i, mode in enumerate(modes, start=1):
         props = 0
-        if mode.name in NOT_USER_SELECTABLE:
+        if mode in NOT_USER_SELECTABLE:
             props |= M.MAV_MODE_PROPERTY_NOT_USER_SELECTABLE
-        if mode.name in ADVANCED:
+        if mode in ADVANCED:
             props |= M.MAV_MODE_PROPERTY_ADVANCED
         out.append(
             M.MAVLink_available_modes_message(
                 n,
                 i,
-                STANDARD_MODE_OF.get(mode.name, M.MAV_STANDARD_MODE_NON_STANDARD),
-                mode.custom_mode,
+                STANDARD_MODE_OF.get(mode, M.MAV_STANDARD_MODE_NON_STANDARD),
+                custom_mode(mode),
                 props,
-                DISPLAY_NAME.get(mode.name, mode.name).encode("ascii"),
+                DISPLAY_NAME.get(mode, mode.label).encode("ascii"),
             )
         )
     return out
@@ -83,17 +84,17 @@ def current_mode(mode: FlightMode, intended: FlightMode | None = None) -> Any:
     """CURRENT_MODE for ``mode`` (``intended`` = the mode the user asked for, if different)."""
     intended = intended or mode
     return M.MAVLink_current_mode_message(
-        STANDARD_MODE_OF.get(mode.name, M.MAV_STANDARD_MODE_NON_STANDARD),
-        mode.custom_mode,
-        intended.custom_mode,
+        STANDARD_MODE_OF.get(mode, M.MAV_STANDARD_MODE_NON_STANDARD),
+        custom_mode(mode),
+        custom_mode(intended),
     )
 
 
 def mode_for_standard(standard_mode: int) -> FlightMode | None:
     """Our mode for a MAV_STANDARD_MODE, or None if we have none."""
-    for name, std in STANDARD_MODE_OF.items():
+    for mode, std in STANDARD_MODE_OF.items():
         if std == standard_mode:
-            return md.mode_by_name(name)
+            return mode
     return None
 
 
@@ -113,7 +114,7 @@ class StandardModesService:
         router: Any,
         commands: Any,
         get_mode: Callable[[], FlightMode],
-        set_mode: Callable[[FlightMode], Any],
+        set_mode: Callable[[FlightMode], Outcome],
         interval_s: float = 1.0,
     ) -> None:
         self.router = router
@@ -152,8 +153,7 @@ class StandardModesService:
         if mode is None:
             return Result(DENIED, text=f"standard mode {std:g} not available")
         res = self.set_mode(mode)
-        result = getattr(res, "result", res)
-        return Result(int(result), text=getattr(res, "text", ""))
+        return Result(MAV_RESULT[res.code], text=res.text)
 
     def handle(self, msg: Any, peer: Any) -> bool:
         return False  # no messages of its own: requests arrive as commands
@@ -161,6 +161,7 @@ class StandardModesService:
     def tick(self, now_s: float) -> None:
         mode = self.get_mode()
         last = self._last_sent
-        if last is None or last[0] != mode.custom_mode or now_s - last[1] >= self.interval_s:
-            self._last_sent = (mode.custom_mode, now_s)
+        code = custom_mode(mode)
+        if last is None or last[0] != code or now_s - last[1] >= self.interval_s:
+            self._last_sent = (code, now_s)
             self.router.send(current_mode(mode))

@@ -17,6 +17,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from autopilot.core import FlightMode
 from autopilot.mavlink.codec import MSG_ID_PROTOCOL_VERSION, M, ProtocolVersionMessage
 from autopilot.mavlink.commands import (
     ACCEPTED,
@@ -27,7 +28,9 @@ from autopilot.mavlink.commands import (
     CommandService,
     Result,
 )
+from autopilot.mavlink.modes import custom_mode
 from autopilot.mavlink.router import Peer, Router
+from autopilot.mavlink.vocabulary import MAV_LANDED_STATE
 from autopilot.parameters import ParamStore
 
 MAV_TYPE_TRICOPTER = 15
@@ -306,8 +309,7 @@ class TelemetryService:
         base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | M.MAV_MODE_FLAG_STABILIZE_ENABLED
         if v.armed:
             base |= M.MAV_MODE_FLAG_SAFETY_ARMED
-        name = v.mode.name
-        if v.mode.is_auto or name == "OFFBOARD":
+        if v.mode.is_auto or v.mode == FlightMode.OFFBOARD:
             base |= M.MAV_MODE_FLAG_GUIDED_ENABLED
             if v.mode.is_auto:
                 base |= M.MAV_MODE_FLAG_AUTO_ENABLED
@@ -320,7 +322,7 @@ class TelemetryService:
         else:
             status = M.MAV_STATE_STANDBY
         return M.MAVLink_heartbeat_message(
-            MAV_TYPE_TRICOPTER, MAV_AUTOPILOT_PX4, base, v.mode.custom_mode, status, 3
+            MAV_TYPE_TRICOPTER, MAV_AUTOPILOT_PX4, base, custom_mode(v.mode), status, 3
         )
 
     def sensor_bits(self) -> tuple[int, int, int]:
@@ -386,7 +388,9 @@ class TelemetryService:
         )
 
     def extended_sys_state(self) -> M.MAVLink_extended_sys_state_message:
-        return M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_UNDEFINED, self.v.landed_state)
+        return M.MAVLink_extended_sys_state_message(
+            M.MAV_VTOL_STATE_UNDEFINED, MAV_LANDED_STATE[self.v.landed_state]
+        )
 
     def battery_status(self) -> M.MAVLink_battery_status_message:
         tr = self.v.sim.truth()

@@ -3,7 +3,7 @@
 from pathlib import Path
 
 from autopilot.cli import build_parser
-from autopilot.nav_params import register_params
+from autopilot.navigation.params import register_params
 from autopilot.parameters import ParamStore
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "MAVLINK.md"

@@ -11,9 +11,9 @@ import math
 import pytest
 from pymavlink.dialects.v20 import all as mavlink
 
-from autopilot import mission_items as mi
 from autopilot.mavlink.mission import MissionProtocol
-from autopilot.mission_items import MissionItem, MissionStore
+from autopilot.navigation import mission_items as mi
+from autopilot.navigation.mission_items import MissionItem, MissionStore
 
 LAT0, LON0 = 473977420, 85455940  # Zurich, degE7
 

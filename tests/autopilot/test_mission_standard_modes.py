@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from autopilot.core import FlightMode, Outcome, ResultCode
 from autopilot.mavlink import modes as md
 from autopilot.mavlink.codec import M
 from autopilot.mavlink.commands import ACCEPTED, DENIED, Command, CommandService, Result
@@ -41,15 +42,11 @@ def rig(previous=None):
     commands = CommandService(router)
     if previous is not None:
         commands.register(M.MAV_CMD_REQUEST_MESSAGE, previous)
-    state = {"mode": md.STABILIZED}
-
-    class Res:
-        def __init__(self, result, text=""):
-            self.result, self.text = result, text
+    state = {"mode": FlightMode.STABILIZED}
 
     def set_mode(mode):
         state["mode"] = mode
-        return Res(ACCEPTED)
+        return Outcome(ResultCode.ACCEPTED)
 
     svc = StandardModesService(router, commands, lambda: state["mode"], set_mode)
     return router, commands, svc, state
@@ -71,7 +68,7 @@ def test_available_modes_table_is_complete_and_px4_encoded():
     assert by_name["Hold"].custom_mode == (4 << 16) | (3 << 24)
     assert by_name["Offboard"].custom_mode == 6 << 16
     assert by_name["Takeoff"].properties & M.MAV_MODE_PROPERTY_NOT_USER_SELECTABLE
-    assert mode_for_standard(M.MAV_STANDARD_MODE_MISSION) == md.AUTO_MISSION
+    assert mode_for_standard(M.MAV_STANDARD_MODE_MISSION) == FlightMode.AUTO_MISSION
     assert mode_for_standard(M.MAV_STANDARD_MODE_ORBIT) is None
 
 
@@ -111,13 +108,13 @@ def test_current_mode_streams_on_change_and_set_standard_mode_works():
     svc.tick(0.0)
     svc.tick(0.5)  # unchanged and < 1 s: nothing new
     current = [m for m, _ in router.sent if getattr(m, "get_type", lambda: "")() == "CURRENT_MODE"]
-    assert len(current) == 1 and current[0].custom_mode == md.STABILIZED.custom_mode
+    assert len(current) == 1 and current[0].custom_mode == md.custom_mode(FlightMode.STABILIZED)
     cmd = Command(DO_SET_STANDARD_MODE, (float(M.MAV_STANDARD_MODE_MISSION),) + (NAN,) * 6)
     assert commands.execute(cmd, Peer()).result == ACCEPTED
-    assert state["mode"] == md.AUTO_MISSION
+    assert state["mode"] == FlightMode.AUTO_MISSION
     svc.tick(0.6)
     current = [m for m, _ in router.sent if getattr(m, "get_type", lambda: "")() == "CURRENT_MODE"]
     assert current[-1].standard_mode == M.MAV_STANDARD_MODE_MISSION
-    assert current[-1].custom_mode == md.AUTO_MISSION.custom_mode
+    assert current[-1].custom_mode == md.custom_mode(FlightMode.AUTO_MISSION)
     bad = Command(DO_SET_STANDARD_MODE, (float(M.MAV_STANDARD_MODE_ORBIT),) + (NAN,) * 6)
     assert commands.execute(bad, Peer()).result == DENIED

@@ -12,11 +12,12 @@ import math
 
 import pytest
 
-from autopilot import mission_items as mi
 from autopilot.control.guidance import GuidanceTarget, NavState
+from autopilot.core import FlightMode
 from autopilot.geo import Home
-from autopilot.mission_items import MissionItem, MissionStore
-from autopilot.navigator import Navigator, NavMode, NavParams, Sticks
+from autopilot.navigation import mission_items as mi
+from autopilot.navigation.mission_items import MissionItem, MissionStore
+from autopilot.navigation.navigator import Navigator, NavParams, Sticks
 
 HOME = Home(47.397742, 8.545594, 488.0)
 DT = 0.05
@@ -122,7 +123,7 @@ def test_full_mission_takeoff_waypoints_loiter_rtl_lands_at_home():
         cmd(5, mi.NAV_RETURN_TO_LAUNCH),
     ]
     rig = Rig(items, NavParams(rtl_return_alt_m=15.0))
-    rig.mode(NavMode.MISSION)
+    rig.mode(FlightMode.AUTO_MISSION)
     assert rig.run(200, until=lambda r: r.store.state == mi.STATE_COMPLETE and r.v.on_ground)
     assert rig.reached() == [0, 1, 2, 3, 4, 5]
     assert math.hypot(rig.v.n, rig.v.e) < 0.5 and rig.v.h == 0.0
@@ -150,7 +151,7 @@ def test_do_jump_repeats_the_loop_body_the_given_number_of_times():
         cmd(4, mi.NAV_LAND),
     ]
     rig = Rig(items)
-    rig.mode(NavMode.MISSION)
+    rig.mode(FlightMode.AUTO_MISSION)
     assert rig.run(200, until=lambda r: r.store.state == mi.STATE_COMPLETE)
     assert rig.reached() == [0, 1, 2, 1, 2, 1, 2, 4]
     assert rig.v.on_ground
@@ -163,7 +164,7 @@ def test_change_speed_applies_to_the_following_legs():
         wp(2, 30, 0, 5),
     ]
     rig = Rig(items)
-    rig.mode(NavMode.MISSION)
+    rig.mode(FlightMode.AUTO_MISSION)
     rig.run(60, until=lambda r: r.store.current == 2)
     rig.run(3)
     speeds = {e[4].target.speed_m_s for e in rig.log[-10:]}
@@ -179,7 +180,7 @@ def test_nav_delay_and_loiter_unlimited():
         cmd(3, mi.NAV_LAND),
     ]
     rig = Rig(items)
-    rig.mode(NavMode.MISSION)
+    rig.mode(FlightMode.AUTO_MISSION)
     rig.run(60, until=lambda r: r.store.current == 1)
     t1 = rig.t
     rig.run(60, until=lambda r: r.store.current == 2)
@@ -191,8 +192,8 @@ def test_nav_delay_and_loiter_unlimited():
 
 def test_auto_takeoff_climbs_to_default_altitude_then_asks_for_loiter():
     rig = Rig(params=NavParams(takeoff_alt_m=7.0))
-    rig.mode(NavMode.TAKEOFF)
-    assert rig.run(20, until=lambda r: r.nav.mode == NavMode.LOITER)
+    rig.mode(FlightMode.AUTO_TAKEOFF)
+    assert rig.run(20, until=lambda r: r.nav.mode == FlightMode.AUTO_LOITER)
     assert rig.v.h == pytest.approx(7.0, abs=0.8)
     rig.run(5)
     assert rig.v.h == pytest.approx(7.0, abs=1e-6) and not rig.v.on_ground
@@ -202,7 +203,7 @@ def test_auto_takeoff_climbs_to_default_altitude_then_asks_for_loiter():
 def test_rtl_climbs_before_returning_and_lands_at_home():
     rig = Rig(params=NavParams(rtl_return_alt_m=20.0, land_alt1_m=5.0))
     rig.v.n, rig.v.e, rig.v.h, rig.v.on_ground = 40.0, -30.0, 8.0, False
-    rig.mode(NavMode.RTL)
+    rig.mode(FlightMode.AUTO_RTL)
     assert rig.run(200, until=lambda r: r.v.on_ground)
     # No horizontal motion until 20 m is reached.
     for _, x, y, h, _, _ in rig.log:
@@ -226,10 +227,10 @@ def test_rtl_climbs_before_returning_and_lands_at_home():
 def test_reposition_flies_there_and_holds_in_loiter():
     rig = Rig()
     rig.v.h, rig.v.on_ground = 10.0, False
-    rig.mode(NavMode.LOITER)
+    rig.mode(FlightMode.AUTO_LOITER)
     lat, lon, _ = HOME.ned_to_geodetic(30.0, 40.0, 0.0)
     rig.nav.reposition_global(lat, lon, HOME.alt_amsl_m + 15.0, True, math.nan, math.nan)
-    assert rig.nav.mode == NavMode.LOITER
+    assert rig.nav.mode == FlightMode.AUTO_LOITER
     rig.run(40)
     assert (rig.v.n, rig.v.e, rig.v.h) == pytest.approx((30.0, 40.0, 15.0), abs=0.05)
 
@@ -242,7 +243,7 @@ def test_new_mission_mid_flight_restarts_and_set_current_jumps():
             wp(2, 50, 50, 5),
         ]
     )
-    rig.mode(NavMode.MISSION)
+    rig.mode(FlightMode.AUTO_MISSION)
     rig.run(60, until=lambda r: r.store.current == 1)
     rig.run(2)
     rig.store.set_current(2)
@@ -257,7 +258,7 @@ def test_new_mission_mid_flight_restarts_and_set_current_jumps():
 
 def test_mission_from_the_ground_without_takeoff_item_takes_off_first():
     rig = Rig([wp(0, 10, 0, 6)], NavParams(takeoff_alt_m=3.0))
-    rig.mode(NavMode.MISSION)
+    rig.mode(FlightMode.AUTO_MISSION)
     assert rig.run(60, until=lambda r: r.store.state == mi.STATE_COMPLETE)
     assert any("takeoff to 3.0 m first" in t for t in rig.texts)
     first_moves = next(h for _, x, _, h, _, _ in rig.log if x > 0.01)
@@ -267,7 +268,7 @@ def test_mission_from_the_ground_without_takeoff_item_takes_off_first():
 def test_disarmed_vehicle_gets_no_target_and_mission_waits():
     rig = Rig([MissionItem(0, mi.FRAME_GLOBAL_RELATIVE_ALT_INT, mi.NAV_TAKEOFF, z=5.0)])
     rig.armed = False
-    rig.mode(NavMode.MISSION)
+    rig.mode(FlightMode.AUTO_MISSION)
     rig.run(5)
     assert all(e[4].target is None for e in rig.log) and rig.v.h == 0.0
     assert rig.store.state == mi.STATE_NOT_STARTED
@@ -276,7 +277,7 @@ def test_disarmed_vehicle_gets_no_target_and_mission_waits():
 def test_posctl_holds_on_centred_sticks_and_flies_heading_relative_velocity():
     rig = Rig(params=NavParams(man_vel_m_s=4.0))
     rig.v.h, rig.v.on_ground, rig.v.yaw = 5.0, False, math.pi / 2  # facing east
-    rig.mode(NavMode.POSCTL)
+    rig.mode(FlightMode.POSCTL)
     rig.run(2)
     assert (rig.v.n, rig.v.e, rig.v.h) == pytest.approx((0.0, 0.0, 5.0), abs=1e-6)
     rig.nav.set_sticks(Sticks(x=0.5))  # half forward = 2 m/s east when facing east
@@ -292,7 +293,7 @@ def test_posctl_holds_on_centred_sticks_and_flies_heading_relative_velocity():
 def test_takeoff_in_the_air_above_the_altitude_just_holds():
     rig = Rig(params=NavParams(takeoff_alt_m=5.0))
     rig.v.h, rig.v.on_ground = 12.0, False
-    rig.mode(NavMode.TAKEOFF)
+    rig.mode(FlightMode.AUTO_TAKEOFF)
     rig.run(2)
-    assert rig.nav.mode == NavMode.LOITER
+    assert rig.nav.mode == FlightMode.AUTO_LOITER
     assert min(h for _, _, _, h, _, _ in rig.log) == pytest.approx(12.0)  # never descended

@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import math
 
-from autopilot import mission_items as mi
+from autopilot.core import FlightMode
 from autopilot.mavlink.codec import M
 from autopilot.mavlink.commands import ACCEPTED, DENIED, Command
 from autopilot.mavlink.mission import MissionProtocol
 from autopilot.mavlink.nav_commands import INT32_MAX, NavCommands
-from autopilot.mission_items import MissionItem
+from autopilot.navigation import mission_items as mi
+from autopilot.navigation.mission_items import MissionItem
 from tests.autopilot.test_navigator_flight import HOME, Flight, wp
 
 NAN = math.nan
@@ -35,8 +36,8 @@ def test_takeoff_refused_disarmed_then_climbs_to_the_amsl_altitude():
     low = c.takeoff(cmd(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, NAN, NAN, NAN, HOME.alt_amsl_m + 0.5), None)
     assert low.result == DENIED  # half a metre above home is not a takeoff
     res = c.takeoff(cmd(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, NAN, NAN, NAN, HOME.alt_amsl_m + 7), None)
-    assert res.result == ACCEPTED and f.vehicle.mode.name == "AUTO.TAKEOFF"
-    assert f.run(20, until=lambda f: f.vehicle.mode.name == "AUTO.LOITER")
+    assert res.result == ACCEPTED and f.vehicle.mode == FlightMode.AUTO_TAKEOFF
+    assert f.run(20, until=lambda f: f.vehicle.mode == FlightMode.AUTO_LOITER)
     f.run(3)
     assert abs(f.trace[-1][3] - 7.0) < 0.3
 
@@ -47,7 +48,7 @@ def test_reposition_checks_and_int32_max_keeps_the_position():
     assert c.reposition(cmd(goto, -1, 1, 0, NAN, 47.4, 8.5, 500), None).result == DENIED  # ground
     assert f.vehicle.arm().ok
     c.takeoff(cmd(M.MAV_CMD_NAV_TAKEOFF), None)
-    assert f.run(20, until=lambda f: f.vehicle.mode.name == "AUTO.LOITER")
+    assert f.run(20, until=lambda f: f.vehicle.mode == FlightMode.AUTO_LOITER)
     bad = cmd(goto, -1, 1, 0, NAN, 95.0, 8.5, NAN)
     assert c.reposition(bad, None).result == DENIED
     half = cmd(goto, -1, 1, 0, NAN, 47.4, NAN, NAN)
@@ -85,9 +86,9 @@ def test_change_speed_mission_start_and_set_current():
     assert f.mission.current == 2
     assert c.mission_start(cmd(M.MAV_CMD_MISSION_START, 7), None).result == DENIED
     assert c.mission_start(cmd(M.MAV_CMD_MISSION_START, 0), None).result == ACCEPTED
-    assert f.vehicle.mode.name == "AUTO.MISSION"
+    assert f.vehicle.mode == FlightMode.AUTO_MISSION
     pause = M.MAV_CMD_DO_PAUSE_CONTINUE
     assert c.pause_continue(cmd(pause, 0), None).result == ACCEPTED
-    assert f.vehicle.mode.name == "AUTO.LOITER"
+    assert f.vehicle.mode == FlightMode.AUTO_LOITER
     assert c.pause_continue(cmd(pause, 1), None).result == ACCEPTED
-    assert f.vehicle.mode.name == "AUTO.MISSION"
+    assert f.vehicle.mode == FlightMode.AUTO_MISSION

@@ -6,6 +6,7 @@ import math
 
 import pytest
 
+from autopilot.core import FlightMode
 from autopilot.failsafe import MOTOR_CONFIRM_S, FailsafeInputs, FailsafeMonitor
 
 PARAMS = {
@@ -37,7 +38,8 @@ def monitor(**over):
 
 
 @pytest.mark.parametrize(
-    ("action", "mode"), [(1, "AUTO.LOITER"), (2, "AUTO.RTL"), (3, "AUTO.LAND")]
+    ("action", "mode"),
+    [(1, FlightMode.AUTO_LOITER), (2, FlightMode.AUTO_RTL), (3, FlightMode.AUTO_LAND)],
 )
 def test_gcs_link_loss_fires_once_with_the_configured_action(action, mode):
     m = monitor(NAV_DLL_ACT=float(action))
@@ -60,10 +62,10 @@ def test_battery_low_returns_then_critical_lands():
     m = monitor()
     assert m.check(inputs(battery=0.2)) == []
     (low,) = m.check(inputs(battery=0.14))
-    assert (low.kind, low.mode) == ("battery_low", "AUTO.RTL") and "14%" in low.text
+    assert (low.kind, low.mode) == ("battery_low", FlightMode.AUTO_RTL) and "14%" in low.text
     assert m.check(inputs(battery=0.10)) == []
     (crit,) = m.check(inputs(battery=0.06))
-    assert (crit.kind, crit.mode) == ("battery_critical", "AUTO.LAND")
+    assert (crit.kind, crit.mode) == ("battery_critical", FlightMode.AUTO_LAND)
     assert m.check(inputs(battery=0.05)) == []
 
 
@@ -80,7 +82,7 @@ def test_lost_motor_is_confirmed_then_lands_and_reported():
     assert m.check(inputs(now=10.0, speed=dead)) == []
     assert m.check(inputs(now=10.0 + MOTOR_CONFIRM_S / 2, speed=dead)) == []
     (ev,) = m.check(inputs(now=10.0 + MOTOR_CONFIRM_S + 0.01, speed=dead))
-    assert ev.kind == "motor2" and ev.mode == "AUTO.LAND" and "motor 2 failure" in ev.text
+    assert ev.kind == "motor2" and ev.mode == FlightMode.AUTO_LAND and "motor 2 failure" in ev.text
     assert m.check(inputs(now=11.0, speed=dead)) == []
     # A motor slowing down because it was commanded to (spool-down) is not a failure.
     m2 = monitor()

@@ -11,14 +11,14 @@ import math
 
 import pytest
 
-from autopilot import mission_items as mi
+from autopilot.core import FlightMode, LandedState
 from autopilot.geo import DEFAULT_HOME, Home
-from autopilot.mavlink import modes as md
-from autopilot.mission_items import MissionItem, MissionStore
-from autopilot.nav_params import register_params
-from autopilot.navigation import VehicleNavigator
+from autopilot.navigation import mission_items as mi
+from autopilot.navigation.mission_items import MissionItem, MissionStore
+from autopilot.navigation.params import register_params
+from autopilot.navigation.vehicle_navigator import VehicleNavigator
 from autopilot.parameters import ParamStore
-from autopilot.vehicle import IN_AIR, LANDING, ON_GROUND, TAKEOFF, Vehicle
+from autopilot.vehicle import Vehicle
 from simulator import Simulation, load_params
 
 HOME = Home(*DEFAULT_HOME)
@@ -84,7 +84,7 @@ def test_mission_in_full_physics_visits_every_waypoint_and_lands_home():
     items.append(wp(4, 0, 0, 10.0, cmd=mi.NAV_LOITER_TIME, p1=3.0))
     items.append(MissionItem(5, mi.FRAME_MISSION, mi.NAV_RETURN_TO_LAUNCH))
     f.mission.replace(items)
-    assert f.vehicle.set_mode(md.AUTO_MISSION).ok
+    assert f.vehicle.set_mode(FlightMode.AUTO_MISSION).ok
     assert f.vehicle.arm().ok
     assert f.run(150, until=lambda f: not f.vehicle.armed)
     assert list(f.mission.reached) == [0, 1, 2, 3, 4, 5]
@@ -96,24 +96,30 @@ def test_mission_in_full_physics_visits_every_waypoint_and_lands_home():
         alts = [h for _, x, y, h, _, cur in f.trace if cur == i and math.hypot(x - n, y - e) < 2]
         assert all(abs(h - 10.0) < 0.8 for h in alts)
     _, n, e, h, state, _ = f.trace[-1]
-    assert math.hypot(n, e) < 1.0 and h < 0.05 and state == ON_GROUND
+    assert math.hypot(n, e) < 1.0 and h < 0.05 and state == LandedState.ON_GROUND
     # Landed state followed the flight: on the ground, taking off, in the air, landing, landed.
     seq = [s for i, (*_, s, _) in enumerate(f.trace) if i == 0 or s != f.trace[i - 1][4]]
-    assert seq == [ON_GROUND, TAKEOFF, IN_AIR, LANDING, ON_GROUND]
+    assert seq == [
+        LandedState.ON_GROUND,
+        LandedState.TAKEOFF,
+        LandedState.IN_AIR,
+        LandedState.LANDING,
+        LandedState.ON_GROUND,
+    ]
     assert "auto-disarmed after landing" in f.texts
 
 
 def test_lost_motor_is_reported_and_ends_on_the_ground_disarmed():
     f = Flight()
-    assert f.vehicle.set_mode(md.AUTO_LOITER).ok and f.vehicle.arm().ok
+    assert f.vehicle.set_mode(FlightMode.AUTO_LOITER).ok and f.vehicle.arm().ok
     f.nav.takeoff(f.vehicle, 15.0)
-    assert f.run(20, until=lambda f: f.vehicle.mode.name == "AUTO.LOITER")
+    assert f.run(20, until=lambda f: f.vehicle.mode == FlightMode.AUTO_LOITER)
     f.run(2)
     assert f.store.set("SIM_MOT2_EFF", 0.0) is None
     assert f.run(30, until=lambda f: not f.vehicle.armed)
     assert any(t.startswith("Failsafe: motor 2 failure") for t in f.texts)
     assert f.vehicle.failsafe in ("motor2", "")  # cleared again by the disarm
-    assert f.trace[-1][3] < 0.1 and f.vehicle.landed_state == ON_GROUND
+    assert f.trace[-1][3] < 0.1 and f.vehicle.landed_state == LandedState.ON_GROUND
 
 
 def test_low_battery_returns_home_and_lands():
@@ -122,9 +128,9 @@ def test_low_battery_returns_home_and_lands():
         overrides={"battery": {"capacity_ah": 0.2}},
         params={"BAT_LOW_THR": 0.5, "BAT_CRIT_THR": 0.02, "RTL_RETURN_ALT": 12.0},
     )
-    assert f.vehicle.set_mode(md.AUTO_LOITER).ok and f.vehicle.arm().ok
+    assert f.vehicle.set_mode(FlightMode.AUTO_LOITER).ok and f.vehicle.arm().ok
     f.nav.takeoff(f.vehicle, 10.0)
-    f.run(15, until=lambda f: f.vehicle.mode.name == "AUTO.LOITER")
+    f.run(15, until=lambda f: f.vehicle.mode == FlightMode.AUTO_LOITER)
     f.nav.reposition(
         f.vehicle,
         lat_deg=HOME.ned_to_geodetic(30, 0, 0)[0],
@@ -134,40 +140,42 @@ def test_low_battery_returns_home_and_lands():
         yaw_rad=math.nan,
         speed_m_s=math.nan,
     )
-    assert f.run(200, until=lambda f: f.vehicle.mode.name == "AUTO.RTL")
+    assert f.run(200, until=lambda f: f.vehicle.mode == FlightMode.AUTO_RTL)
     assert any(t.startswith("Failsafe: battery low") for t in f.texts)
     assert f.run(120, until=lambda f: not f.vehicle.armed)
     _, n, e, h, state, _ = f.trace[-1]
-    assert math.hypot(n, e) < 1.5 and h < 0.05 and state == ON_GROUND
+    assert math.hypot(n, e) < 1.5 and h < 0.05 and state == LandedState.ON_GROUND
 
 
-@pytest.mark.parametrize(("action", "mode"), [(1, "AUTO.LOITER"), (3, "AUTO.LAND")])
+@pytest.mark.parametrize(
+    ("action", "mode"), [(1, FlightMode.AUTO_LOITER), (3, FlightMode.AUTO_LAND)]
+)
 def test_gcs_link_loss_switches_mode(action, mode):
     clock = {"now": 0.0, "heard": 0.0}
     f = Flight(
         params={"NAV_DLL_ACT": float(action), "COM_DL_LOSS_T": 5.0},
         link_clock=lambda: (clock["now"], clock["heard"]),
     )
-    assert f.vehicle.set_mode(md.AUTO_LOITER).ok and f.vehicle.arm().ok
+    assert f.vehicle.set_mode(FlightMode.AUTO_LOITER).ok and f.vehicle.arm().ok
     f.nav.takeoff(f.vehicle, 8.0)
-    f.run(15, until=lambda f: f.vehicle.mode.name == "AUTO.LOITER")
+    f.run(15, until=lambda f: f.vehicle.mode == FlightMode.AUTO_LOITER)
     clock["now"] = clock["heard"] = 100.0
     f.run(1)
-    assert f.vehicle.mode.name == "AUTO.LOITER" and not f.vehicle.failsafe
+    assert f.vehicle.mode == FlightMode.AUTO_LOITER and not f.vehicle.failsafe
     clock["now"] = 105.5
     f.run(0.2)
     assert any(t.startswith("Failsafe: GCS link lost") for t in f.texts)
-    assert f.vehicle.mode.name == mode and f.vehicle.failsafe == "gcs_link"
+    assert f.vehicle.mode == mode and f.vehicle.failsafe == "gcs_link"
 
 
 def test_posctl_sticks_fly_heading_relative_and_centre_holds():
     from autopilot.vehicle import ManualInput
 
     f = Flight()
-    assert f.vehicle.set_mode(md.AUTO_LOITER).ok and f.vehicle.arm().ok
+    assert f.vehicle.set_mode(FlightMode.AUTO_LOITER).ok and f.vehicle.arm().ok
     f.nav.takeoff(f.vehicle, 8.0)
-    assert f.run(20, until=lambda f: f.vehicle.mode.name == "AUTO.LOITER")
-    assert f.vehicle.set_mode(md.POSCTL).ok
+    assert f.run(20, until=lambda f: f.vehicle.mode == FlightMode.AUTO_LOITER)
+    assert f.vehicle.set_mode(FlightMode.POSCTL).ok
     yaw = f.sim.truth().euler_rad[2]
 
     def sticks(pitch, roll=0.0, throttle=0.5):
@@ -195,9 +203,9 @@ def test_posctl_sticks_fly_heading_relative_and_centre_holds():
 def test_hold_position_in_a_steady_wind():
     # 5 m/s from the west pushes with g/15 * 5 = 3.3 m/s^2; the hold integrator takes it up.
     f = Flight(params={"SIM_WIND_E": 5.0})
-    assert f.vehicle.set_mode(md.AUTO_LOITER).ok and f.vehicle.arm().ok
+    assert f.vehicle.set_mode(FlightMode.AUTO_LOITER).ok and f.vehicle.arm().ok
     f.nav.takeoff(f.vehicle, 10.0)
-    assert f.run(20, until=lambda f: f.vehicle.mode.name == "AUTO.LOITER")
+    assert f.run(20, until=lambda f: f.vehicle.mode == FlightMode.AUTO_LOITER)
     f.run(30)
     last = f.trace[-200:]  # the last 10 s
     assert max(math.hypot(n, e) for _, n, e, *_ in last) < 0.3

@@ -2,6 +2,7 @@ import math
 
 import pytest
 
+from autopilot.core import FlightMode
 from autopilot.mavlink import modes as md
 from autopilot.mavlink.codec import M
 from autopilot.mavlink.offboard import OffboardService
@@ -63,8 +64,9 @@ def test_manual_control_is_normalised_and_out_of_range_refused(router, vehicle, 
 
 def test_set_mode_message_uses_px4_custom_modes(router, vehicle, peer):
     svc = OffboardService(router, vehicle)
-    svc.handle(client_msg(M.MAVLink_set_mode_message(1, 1, md.ALTCTL.custom_mode)), peer)
-    assert vehicle.mode is md.ALTCTL
+    altctl = md.custom_mode(FlightMode.ALTCTL)
+    svc.handle(client_msg(M.MAVLink_set_mode_message(1, 1, altctl)), peer)
+    assert vehicle.mode is FlightMode.ALTCTL
     svc.handle(client_msg(M.MAVLink_set_mode_message(1, 1, 99 << 16)), peer)
-    assert vehicle.mode is md.ALTCTL
+    assert vehicle.mode is FlightMode.ALTCTL
     assert "unknown custom mode" in router.sent("STATUSTEXT")[-1].text

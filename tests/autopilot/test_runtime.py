@@ -5,7 +5,7 @@ import pytest
 
 from autopilot.cli import build_parser, main
 from autopilot.config import build_config
-from autopilot.mavlink import modes as md
+from autopilot.core import FlightMode
 from autopilot.runtime import Runtime, StartupError
 from autopilot.vehicle import ManualInput
 
@@ -27,7 +27,7 @@ def _fly(speedup, seed=3, noise=1, seconds=2.0):
     # scripted input at fixed simulated times, through the scheduler like link input
     def pilot(t):
         if abs(t - 0.2) < 1e-9:
-            v.set_mode(md.ALTCTL)
+            v.set_mode(FlightMode.ALTCTL)
             assert v.arm().ok
         v.set_manual_input(ManualInput(0.3 if t > 1.5 else 0.0, 0.0, 0.1, 0.8, t))
 

@@ -2,6 +2,7 @@ import math
 
 import pytest
 
+from autopilot.core import FlightMode
 from autopilot.mavlink import modes as md
 from autopilot.mavlink.codec import M
 from autopilot.mavlink.commands import ACCEPTED, UNSUPPORTED, CommandService
@@ -41,7 +42,7 @@ def test_heartbeat_identity_and_px4_mode_encoding(tele, vehicle):
     assert (hb.type, hb.autopilot) == (M.MAV_TYPE_TRICOPTER, M.MAV_AUTOPILOT_PX4)
     assert hb.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
     assert not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
-    assert hb.custom_mode == md.STABILIZED.custom_mode
+    assert hb.custom_mode == md.custom_mode(FlightMode.STABILIZED)
     assert hb.system_status == M.MAV_STATE_STANDBY
     run(vehicle, 0.1)
     vehicle.arm()

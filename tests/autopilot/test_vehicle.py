@@ -5,17 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.mavlink import modes as md
-from autopilot.vehicle import (
-    ACCEPTED,
-    DENIED,
-    IN_AIR,
-    ON_GROUND,
-    TEMPORARILY_REJECTED,
-    UNSUPPORTED,
-    ManualInput,
-    OffboardTarget,
-)
+from autopilot.core import FlightMode, LandedState, ResultCode
+from autopilot.vehicle import ManualInput, OffboardTarget
 
 from .conftest import run
 
@@ -28,7 +19,7 @@ def sticks(vehicle, throttle, roll=0.0):
 
 
 def hover_at_3m(vehicle):
-    vehicle.set_mode(md.ALTCTL)
+    vehicle.set_mode(FlightMode.ALTCTL)
     run(vehicle, 0.2)
     assert vehicle.arm().ok
     run(vehicle, 2.5, sticks(vehicle, 1.0))  # full stick: climb at MPC_Z_VEL_MAX
@@ -37,10 +28,10 @@ def hover_at_3m(vehicle):
 
 def test_prearm_needs_an_aligned_estimate_then_arms(vehicle):
     assert "attitude estimate not ready" in vehicle.prearm_failures()
-    assert vehicle.arm().result == DENIED
+    assert vehicle.arm().code == ResultCode.DENIED
     run(vehicle, 0.1)
     assert vehicle.prearm_failures() == []
-    assert vehicle.arm().result == ACCEPTED and vehicle.armed
+    assert vehicle.arm().code == ResultCode.ACCEPTED and vehicle.armed
     assert any("armed" in t for _, t in vehicle.events)
 
 
@@ -49,11 +40,11 @@ def test_arming_is_refused_with_a_reason_without_a_controller(vehicle):
     vehicle.fc = None
     vehicle.design_error = "test"
     res = vehicle.arm(force=True)
-    assert res.result == DENIED and "controller unavailable" in res.text
+    assert res.code == ResultCode.DENIED and "controller unavailable" in res.text
 
 
 def test_altctl_climbs_at_the_stick_rate_then_holds_altitude(vehicle):
-    vehicle.set_mode(md.ALTCTL)
+    vehicle.set_mode(FlightMode.ALTCTL)
     run(vehicle, 0.2)
     assert vehicle.arm().ok
     run(vehicle, 1.5, sticks(vehicle, 0.8))  # 0.6 of full deflection
@@ -66,7 +57,7 @@ def test_altctl_climbs_at_the_stick_rate_then_holds_altitude(vehicle):
     tr = vehicle.sim.truth()
     assert abs(tr.altitude_m - h0) < 0.05
     assert max(abs(math.degrees(a)) for a in tr.euler_rad[:2]) < 0.5
-    assert vehicle.landed_state == IN_AIR
+    assert vehicle.landed_state == LandedState.IN_AIR
 
 
 def test_estimator_follows_the_truth_in_flight_without_noise(vehicle):
@@ -102,7 +93,7 @@ def test_offboard_roll_setpoint_is_reached_and_held(vehicle):
         )
 
     stream(vehicle.time_s)
-    assert vehicle.set_mode(md.OFFBOARD).ok
+    assert vehicle.set_mode(FlightMode.OFFBOARD).ok
     run(vehicle, 5.0, stream)
     phis = []
     run(vehicle, 2.0, lambda t: (stream(t), phis.append(vehicle.sim.truth().euler_rad[0])))
@@ -111,14 +102,14 @@ def test_offboard_roll_setpoint_is_reached_and_held(vehicle):
 
 def test_offboard_needs_setpoints_and_leaves_for_altctl_when_they_stop(vehicle):
     hover_at_3m(vehicle)
-    assert vehicle.set_mode(md.OFFBOARD).result == TEMPORARILY_REJECTED
+    assert vehicle.set_mode(FlightMode.OFFBOARD).code == ResultCode.TEMPORARILY_REJECTED
     t0 = vehicle.time_s
     vehicle.set_offboard_target(OffboardTarget((0.0, 0.0, 0.0), None, (None,) * 3, True, t0))
-    assert vehicle.set_mode(md.OFFBOARD).ok
+    assert vehicle.set_mode(FlightMode.OFFBOARD).ok
     run(vehicle, 0.4)
-    assert vehicle.mode is md.OFFBOARD
+    assert vehicle.mode is FlightMode.OFFBOARD
     run(vehicle, 0.3)  # > COM_OF_LOSS_T since the last setpoint
-    assert vehicle.mode is md.ALTCTL and vehicle.failsafe == "offboard"
+    assert vehicle.mode is FlightMode.ALTCTL and vehicle.failsafe == "offboard"
     assert any("offboard setpoints lost" in t for _, t in vehicle.events)
     h = vehicle.sim.truth().altitude_m
     run(vehicle, 2.0)
@@ -127,9 +118,9 @@ def test_offboard_needs_setpoints_and_leaves_for_altctl_when_they_stop(vehicle):
 
 def test_landing_disarms_automatically(vehicle):
     hover_at_3m(vehicle)
-    assert vehicle.disarm().result == DENIED  # in the air
+    assert vehicle.disarm().code == ResultCode.DENIED  # in the air
     run(vehicle, 6.0, sticks(vehicle, 0.0))  # full descent
-    assert vehicle.landed_state == ON_GROUND
+    assert vehicle.landed_state == LandedState.ON_GROUND
     run(vehicle, vehicle.store["COM_DISARM_LAND"] + 0.6, sticks(vehicle, 0.0))
     assert not vehicle.armed
     assert any("auto-disarmed after landing" in t for _, t in vehicle.events)
@@ -153,10 +144,10 @@ def test_forced_disarm_in_the_air_stops_the_motors(vehicle):
 
 
 def test_auto_modes_are_refused_without_a_navigator(vehicle):
-    for m in (md.AUTO_TAKEOFF, md.AUTO_MISSION, md.POSCTL):
+    for m in (FlightMode.AUTO_TAKEOFF, FlightMode.AUTO_MISSION, FlightMode.POSCTL):
         res = vehicle.set_mode(m)
-        assert res.result == UNSUPPORTED and "navigator" in res.text
-    assert vehicle.mode is md.STABILIZED
+        assert res.code == ResultCode.UNSUPPORTED and "navigator" in res.text
+    assert vehicle.mode is FlightMode.STABILIZED
 
 
 def test_controller_parameters_apply_when_disarmed_and_are_refused_armed(vehicle):
@@ -236,7 +227,7 @@ def test_every_preset_and_controller_takes_off_and_hovers_level(preset, controll
     v = Vehicle(Simulation(load_params(preset), seed=0, noise=False), store, Home(*DEFAULT_HOME))
     hover_at_3m(v)
     tr = v.sim.truth()
-    assert v.armed and v.landed_state == IN_AIR
+    assert v.armed and v.landed_state == LandedState.IN_AIR
     assert tr.altitude_m == pytest.approx(5.0, abs=0.2)  # 2.5 s at 2 m/s after the lead limit
     assert max(abs(math.degrees(a)) for a in tr.euler_rad) < 0.5
 

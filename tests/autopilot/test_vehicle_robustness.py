@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from autopilot.control import Actuation
+from autopilot.core import FlightMode, LandedState, Severity
 from autopilot.geo import DEFAULT_HOME, Home
-from autopilot.mavlink import modes as md
 from autopilot.parameters import ParamStore
-from autopilot.vehicle import CRITICAL, IN_AIR, ON_GROUND, ManualInput, OffboardTarget, Vehicle
+from autopilot.vehicle import ManualInput, OffboardTarget, Vehicle
 from simulator import Simulation, load_params
 
 from .conftest import run
@@ -43,7 +43,7 @@ def offboard(v: Vehicle, euler_deg, thrust=None):
 def take_off(v: Vehicle, climb_s: float = 3.0) -> None:
     """The golden flight's start: at rest, arm in ALTCTL, climb at 0.9 stick, hold."""
     run(v, 1.0)
-    assert v.set_mode(md.ALTCTL).ok and v.arm().ok
+    assert v.set_mode(FlightMode.ALTCTL).ok and v.arm().ok
     run(v, climb_s, sticks(v, 0.9))
     run(v, 2.0, sticks(v, 0.5))
 
@@ -54,19 +54,19 @@ def tilt_deg(v: Vehicle) -> float:
 
 
 def critical(v: Vehicle) -> list[str]:
-    return [t for s, t in v.events if s == CRITICAL]
+    return [t for s, t in v.events if s == Severity.CRITICAL]
 
 
 def test_adaptation_is_frozen_on_the_ground_and_at_idle_and_runs_in_the_air():
     v = make_vehicle()
     run(v, 0.5)
-    assert v.set_mode(md.ALTCTL).ok and v.arm().ok
+    assert v.set_mode(FlightMode.ALTCTL).ok and v.arm().ok
     run(v, 0.5)  # armed, still on its legs
-    assert v.landed_state == ON_GROUND and v.fc.internals()["adaptation_frozen"] == 1.0
+    assert v.landed_state == LandedState.ON_GROUND and v.fc.internals()["adaptation_frozen"] == 1.0
     run(v, 3.0, sticks(v, 0.9))
-    assert v.landed_state == IN_AIR and v.fc.internals()["adaptation_frozen"] == 0.0
+    assert v.landed_state == LandedState.IN_AIR and v.fc.internals()["adaptation_frozen"] == 0.0
     # throttle cut in STABILIZED: idle thrust in the air is not the flying plant either
-    assert v.set_mode(md.STABILIZED).ok
+    assert v.set_mode(FlightMode.STABILIZED).ok
     run(v, 0.05, sticks(v, 0.0))
     assert v.thrust_cmd_n < 0.3 * v.hover_thrust_n
     assert v.fc.internals()["adaptation_frozen"] == 1.0
@@ -81,13 +81,13 @@ def test_arst_take_off_hover_and_attitude_step_stay_bounded_with_noise(preset):
     worst = 0.0
     for step_deg in (5.0, 0.0):
         run(v, 0.05, offboard(v, (0.0, 0.0, math.degrees(v.est.euler_rad[2]))))
-        if v.mode != md.OFFBOARD:
-            assert v.set_mode(md.OFFBOARD).ok
+        if v.mode != FlightMode.OFFBOARD:
+            assert v.set_mode(FlightMode.OFFBOARD).ok
         for _ in range(30):
             run(v, 0.1, offboard(v, (step_deg, 0.0, 0.0)))
             worst = max(worst, tilt_deg(v))
     tr = v.sim.truth()
-    assert v.armed and v.landed_state == IN_AIR
+    assert v.armed and v.landed_state == LandedState.IN_AIR
     assert worst < 20.0, worst
     assert tr.altitude_m > 2.0 and np.all(np.isfinite(v.w_ref))
     assert abs(math.degrees(tr.euler_rad[0])) < 3.0  # back level after the step
@@ -112,7 +112,7 @@ def test_a_controller_asking_beyond_reach_is_replaced_by_its_nominal_design():
     run(v, 0.01, sticks(v, 0.5))
     (text,) = critical(v)
     assert "commands beyond reach (thrust 1e+52 N" in text and "holding level in ALTCTL" in text
-    assert v.fc is not diverged and v.failsafe == "loss of control" and v.mode == md.ALTCTL
+    assert v.fc is not diverged and v.failsafe == "loss of control" and v.mode == FlightMode.ALTCTL
     run(v, 3.0, sticks(v, 0.5))
     assert v.fc.internals()["adaptation_frozen"] == 1.0  # locked until disarmed
     assert tilt_deg(v) < 1.0 and v.sim.truth().altitude_m == pytest.approx(h0, abs=0.3)
@@ -130,13 +130,13 @@ def test_a_tumble_is_detected_and_the_vehicle_levels_out_deterministically():
                 break
         v.store.set("SIM_DIST_L", 0.0)
         run(v, 4.0, sticks(v, 0.5))
-        return v, v.sim.state_vector(), [e for e in v.events if e[0] == CRITICAL]
+        return v, v.sim.state_vector(), [e for e in v.events if e[0] == Severity.CRITICAL]
 
     v, x, events = flight()
     (text,) = [t for _, t in events]
     # rolled over, the tilt-compensated collective (hover / cos tilt) is what trips first
     assert text.startswith("loss of control: commands beyond reach")
-    assert v.armed and v.mode == md.ALTCTL and tilt_deg(v) < 2.0
+    assert v.armed and v.mode == FlightMode.ALTCTL and tilt_deg(v) < 2.0
     assert v.sim.truth().altitude_m > 1.0
     _, x2, events2 = flight()  # the same seed: the same detection, the same trajectory
     assert events2 == events and np.array_equal(x, x2)
@@ -156,7 +156,7 @@ def test_a_non_finite_controller_output_recovers_instead_of_disarming():
     (text,) = critical(v)
     assert text.startswith("loss of control: controller output not finite")
     run(v, 2.0, sticks(v, 0.5))
-    assert tilt_deg(v) < 1.0 and v.landed_state == IN_AIR
+    assert tilt_deg(v) < 1.0 and v.landed_state == LandedState.IN_AIR
 
 
 def test_a_non_finite_measurement_still_disarms():
@@ -179,7 +179,7 @@ def test_offboard_heading_steps_slew_at_mpc_man_y_max():
     psi0 = math.degrees(v.est.euler_rad[2])
     target = psi0 + 90.0
     run(v, 0.05, offboard(v, (0.0, 0.0, target)))
-    assert v.set_mode(md.OFFBOARD).ok
+    assert v.set_mode(FlightMode.OFFBOARD).ok
     rate = v.store["MPC_MAN_Y_MAX"]  # deg/s
     run(v, 0.5, offboard(v, (0.0, 0.0, target)))
     psi_sp = math.degrees(v.setpoint.euler_rad[2])
@@ -200,7 +200,7 @@ def test_paper_preset_survives_roll_step_with_heading_step_at_offboard_entry():
     run(v, 2.0, sticks(v, 0.5, yaw=0.4))  # yaw away, ~60 deg
     assert abs(math.degrees(v.est.euler_rad[2])) > 45.0
     run(v, 0.05, offboard(v, (0.0, 0.0, 0.0)))
-    assert v.set_mode(md.OFFBOARD).ok
+    assert v.set_mode(FlightMode.OFFBOARD).ok
     worst = 0.0
     for _ in range(30):
         run(v, 0.1, offboard(v, (8.0, 0.0, 0.0)))
@@ -215,9 +215,9 @@ def test_no_false_alarm_on_the_ground_or_in_full_stick_flight(controller):
     v = make_vehicle(controller=controller)
     v.store.set("COM_DISARM_PRFLT", 0)
     run(v, 0.5)
-    assert v.set_mode(md.ALTCTL).ok and v.arm().ok
+    assert v.set_mode(FlightMode.ALTCTL).ok and v.arm().ok
     run(v, 10.0, sticks(v, 0.0))  # armed on its legs, stick down: the target sits 1 m below
-    assert v.armed and v.landed_state == ON_GROUND
+    assert v.armed and v.landed_state == LandedState.ON_GROUND
     run(v, 3.0, sticks(v, 1.0))  # full climb
     for roll in (1.0, -1.0, 1.0, 0.0):  # full roll stick reversals (MPC_MAN_TILT)
         run(v, 1.0, sticks(v, 0.5, roll=roll))
@@ -233,4 +233,4 @@ def test_a_lost_motor_is_left_to_the_motor_failsafe_not_blamed_on_the_controller
     v.store.set("SIM_MOT2_EFF", 0.0)
     run(v, 1.5, sticks(v, 0.5))
     assert critical(v) == [] and v.loss_of_control_count == 0
-    assert v._rotor_lost == [False, True, False]
+    assert v.loc.rotor_lost == [False, True, False]

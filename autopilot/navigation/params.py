@@ -1,7 +1,7 @@
 """The navigator's parameters (PX4 names and meanings) and their registration.
 
-Kept apart from ``autopilot/navigator.py`` so the runtime can register them before anything
-heavy is imported (the parameter table must be complete before a ``--params`` file is read,
+Kept apart from ``autopilot/navigation/navigator.py`` so the runtime can register them before
+anything heavy is imported (the parameter table must be complete before a ``--params`` file is read,
 and the controller's numba kernels load only after the first HEARTBEAT is out).
 """
 

@@ -20,28 +20,30 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from enum import StrEnum
 
-from autopilot import mission_items as mi
 from autopilot.control.guidance import GuidanceTarget, NavState, wrap_pi
+from autopilot.core import FlightMode
 from autopilot.geo import Home
-from autopilot.mission_items import MissionItem, MissionStore
-from autopilot.nav_params import NAV_PARAM_DEFS
+from autopilot.navigation import mission_items as mi
+from autopilot.navigation.mission_items import MissionItem, MissionStore
+from autopilot.navigation.params import NAV_PARAM_DEFS
 
 _FOREVER = math.inf
 #: Items that need the vehicle in the air (a takeoff comes first when it is on the ground).
 _FLIGHT_ITEMS = frozenset({mi.NAV_WAYPOINT, mi.NAV_LOITER_TIME, mi.NAV_LOITER_UNLIM})
 
 
-class NavMode(StrEnum):
-    """The modes the navigator flies (PX4 names, as in ``autopilot.mavlink.modes``)."""
-
-    TAKEOFF = "AUTO.TAKEOFF"
-    LOITER = "AUTO.LOITER"
-    MISSION = "AUTO.MISSION"
-    RTL = "AUTO.RTL"
-    LAND = "AUTO.LAND"
-    POSCTL = "POSCTL"
+#: The modes the navigator flies.
+NAV_MODES: frozenset[FlightMode] = frozenset(
+    {
+        FlightMode.AUTO_TAKEOFF,
+        FlightMode.AUTO_LOITER,
+        FlightMode.AUTO_MISSION,
+        FlightMode.AUTO_RTL,
+        FlightMode.AUTO_LAND,
+        FlightMode.POSCTL,
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -109,7 +111,7 @@ class NavOutput:
 
     target: GuidanceTarget | None
     phase: str
-    mode_request: str | None = None
+    mode_request: FlightMode | None = None
 
 
 @dataclass
@@ -137,7 +139,7 @@ class Navigator:
         self.home = home
         self.params = params or NavParams()
         self._say = statustext or (lambda severity, text: None)
-        self.mode: NavMode | None = None
+        self.mode: FlightMode | None = None
         self._plan: list[_Act] = []
         self._hold: tuple[float, float, float, float] | None = None  # n, e, alt, yaw
         self._speed_m_s: float | None = None  # DO_CHANGE_SPEED / DO_REPOSITION override
@@ -149,7 +151,7 @@ class Navigator:
         self._stick_hold_xy: tuple[float, float] | None = None
         self._stick_hold_alt: float | None = None
         self._stick_yaw: float | None = None
-        self._pending_mode: str | None = None
+        self._pending_mode: FlightMode | None = None
         self._last_phase = "idle"
         self._last_step_s: float | None = None
         self._dt_s = 0.0
@@ -164,9 +166,11 @@ class Navigator:
         s = self._speed_m_s if self._speed_m_s is not None else self.params.cruise_m_s
         return min(s, self.params.vel_max_m_s)
 
-    def activate(self, mode: NavMode | str, state: NavState, landed: bool) -> None:
-        """Enter ``mode``; the vehicle has already decided the switch is allowed."""
-        mode = NavMode(mode)
+    def activate(self, mode: FlightMode, state: NavState, landed: bool) -> None:
+        """Enter ``mode`` (one of NAV_MODES); the vehicle has already decided the switch is
+        allowed."""
+        if mode not in NAV_MODES:
+            raise ValueError(f"{mode.label} is not a navigator mode")
         prev = self.mode
         self.mode = mode
         self._plan = []
@@ -175,26 +179,30 @@ class Navigator:
         yaw = state.euler_rad[2]
         if landed:
             self._hold = None
-        elif not (mode == NavMode.LOITER and prev == NavMode.TAKEOFF and self._hold is not None):
+        elif not (
+            mode == FlightMode.AUTO_LOITER
+            and prev == FlightMode.AUTO_TAKEOFF
+            and self._hold is not None
+        ):
             # Hold where the vehicle can stop; after a takeoff, hold the takeoff altitude.
             self._hold = (*here, state.altitude_m, yaw)
-        if mode == NavMode.TAKEOFF:
+        if mode == FlightMode.AUTO_TAKEOFF:
             self._plan = self._takeoff_plan(None, state, landed)
-        elif mode == NavMode.LAND:
+        elif mode == FlightMode.AUTO_LAND:
             self._plan = [] if landed else [_Act("land")]
-        elif mode == NavMode.RTL:
+        elif mode == FlightMode.AUTO_RTL:
             self._plan = [] if landed else self._rtl_plan(state)
-        elif mode == NavMode.MISSION:
+        elif mode == FlightMode.AUTO_MISSION:
             self.store.mission_mode = 1
             if self.store.state == mi.STATE_COMPLETE:
                 self.store.current = 0  # a finished mission starts again from the top
                 self.store.state = mi.STATE_NOT_STARTED
             self._exec_seq = None  # (re)load the current item's plan on the next step
-        elif mode == NavMode.POSCTL:
+        elif mode == FlightMode.POSCTL:
             self._stick_hold_xy = here if not landed else None
             self._stick_hold_alt = None if landed else state.altitude_m
             self._stick_yaw = yaw
-        if mode != NavMode.MISSION:
+        if mode != FlightMode.AUTO_MISSION:
             self.store.mission_mode = 0
             if self.store.state == mi.STATE_ACTIVE:
                 self.store.state = mi.STATE_PAUSED
@@ -209,7 +217,7 @@ class Navigator:
 
     def takeoff(self, alt_m: float | None, state: NavState) -> None:
         """NAV_TAKEOFF command: climb to ``alt_m`` above home (None/NaN = MIS_TAKEOFF_ALT)."""
-        self.mode = NavMode.TAKEOFF
+        self.mode = FlightMode.AUTO_TAKEOFF
         self._plan = self._takeoff_plan(alt_m, state, False)
 
     def reposition(
@@ -221,7 +229,7 @@ class Navigator:
         speed_m_s: float | None = None,
     ) -> None:
         """DO_REPOSITION: fly to a point (None keeps the current one) and hold there (LOITER)."""
-        self.mode = NavMode.LOITER
+        self.mode = FlightMode.AUTO_LOITER
         if speed_m_s is not None and speed_m_s > 0:
             self._speed_m_s = speed_m_s
         self._plan = [_Act("goto", north_m, east_m, alt_m, yaw_rad)]
@@ -274,15 +282,15 @@ class Navigator:
         if self.mode is None or not armed:
             self._last_phase = "idle" if landed else "in_air"
             return NavOutput(None if landed else self._hold_target(state), self._last_phase)
-        if self.mode == NavMode.POSCTL:
+        if self.mode == FlightMode.POSCTL:
             out = self._posctl(state, landed, now_s)
-        elif self.mode == NavMode.MISSION:
+        elif self.mode == FlightMode.AUTO_MISSION:
             out = self._mission(state, landed, now_s)
         else:
             target, done = self._run_plan(state, landed, now_s)
             request = None
-            if done and self.mode == NavMode.TAKEOFF:
-                request = NavMode.LOITER.value
+            if done and self.mode == FlightMode.AUTO_TAKEOFF:
+                request = FlightMode.AUTO_LOITER
                 self._say(6, "Takeoff complete, holding")
             out = NavOutput(target, self._phase(target, landed), request)
         self._last_phase = out.phase
@@ -582,8 +590,8 @@ class Navigator:
 
 
 __all__ = [
+    "NAV_MODES",
     "NAV_PARAM_DEFS",
-    "NavMode",
     "NavOutput",
     "NavParams",
     "Navigator",

@@ -1,8 +1,9 @@
 """The vehicle's navigator: AUTO modes and POSCTL (Navigator + Guidance) and the failsafes.
 
-:class:`VehicleNavigator` implements the seam ``autopilot.vehicle.Navigator`` (``handles``,
-``can_enter``, ``enter``, ``setpoint``, ``tick``). The vehicle calls ``setpoint`` every control
-sample (guidance runs at the control rate, 100 Hz by default) and ``tick`` at its slow rate
+:class:`VehicleNavigator` implements the seam ``autopilot.navigation.seam.NavigatorSeam``
+(``handles``, ``can_enter``, ``enter``, ``setpoint``, ``tick``). The vehicle calls ``setpoint``
+every control sample (guidance runs at the control rate, 100 Hz by default) and ``tick`` at its
+slow rate
 (20 Hz: the navigator's mission logic, mode requests and the failsafe monitor).
 
 No MAVLink here: the commands that drive it (takeoff, land, goto, mission start) are mapped in
@@ -17,17 +18,15 @@ from typing import Any
 
 from autopilot.control import Setpoint
 from autopilot.control.guidance import Guidance, GuidanceLimits, GuidanceTarget, NavState
+from autopilot.core import FlightMode, LandedState
 from autopilot.failsafe import FailsafeInputs, FailsafeMonitor
 from autopilot.geo import Home
-from autopilot.mavlink import modes as md
-from autopilot.mavlink.modes import FlightMode
-from autopilot.mission_items import MissionStore
-from autopilot.nav_params import register_params
-from autopilot.navigator import Navigator, NavMode, NavParams, Sticks
+from autopilot.navigation.mission_items import MissionStore
+from autopilot.navigation.navigator import NAV_MODES, Navigator, NavParams, Sticks
+from autopilot.navigation.params import register_params
 from autopilot.parameters import ParamStore
 
-ON_GROUND, IN_AIR, LANDING = 1, 2, 4  # MAV_LANDED_STATE
-HANDLED: frozenset[str] = frozenset(m.value for m in NavMode)
+ON_GROUND, IN_AIR, LANDING = LandedState.ON_GROUND, LandedState.IN_AIR, LandedState.LANDING
 _PARAM_PREFIXES = ("MPC_", "NAV_", "RTL_", "MIS_")
 
 
@@ -83,28 +82,28 @@ class VehicleNavigator:
 
     # ------------------------------------------------------------------------------ the seam
     def handles(self, mode: FlightMode) -> bool:
-        return mode.name in HANDLED
+        return mode in NAV_MODES
 
     def can_enter(self, mode: FlightMode, vehicle: Any) -> str | None:
         """Why ``mode`` cannot be entered now, or None."""
         if not self.handles(mode):
             return "not a navigator mode"
-        if mode.name != "AUTO.LAND" and not vehicle.est.position_valid:
+        if mode != FlightMode.AUTO_LAND and not vehicle.est.position_valid:
             return "no position estimate (GPS)"
-        if mode.name == "AUTO.MISSION" and not self.mission.items:
+        if mode == FlightMode.AUTO_MISSION and not self.mission.items:
             return "no mission uploaded"
         return None
 
     def enter(self, mode: FlightMode, vehicle: Any) -> None:
         state = nav_state(vehicle)
         landed = vehicle.landed_state == ON_GROUND
-        self.nav.activate(mode.name, state, landed)
+        self.nav.activate(mode, state, landed)
         self._guidance_fresh = True
         self._step_nav(vehicle)
 
     def setpoint(self, vehicle: Any) -> Setpoint:
         state = nav_state(vehicle)
-        if self.nav.mode == NavMode.POSCTL:
+        if self.nav.mode == FlightMode.POSCTL:
             m = vehicle.manual
             fresh = m is not None and vehicle.time_s - m.time_s <= self.params["COM_MANCTL_LOSS"]
             # Stale or no sticks: centred (hold position and altitude), as PX4 does.
@@ -122,9 +121,9 @@ class VehicleNavigator:
 
     def tick(self, vehicle: Any) -> None:
         if self.handles(vehicle.mode):
-            if self.nav.mode is None or self.nav.mode.value != vehicle.mode.name:
+            if self.nav.mode != vehicle.mode:
                 self.nav.activate(
-                    vehicle.mode.name, nav_state(vehicle), vehicle.landed_state == ON_GROUND
+                    vehicle.mode, nav_state(vehicle), vehicle.landed_state == ON_GROUND
                 )
             self._step_nav(vehicle)
         elif self.nav.mode is not None:
@@ -135,7 +134,7 @@ class VehicleNavigator:
     # ------------------------------------------------------------------------------ commands
     def takeoff(self, vehicle: Any, alt_m: float | None) -> Any:
         """NAV_TAKEOFF: enter AUTO.TAKEOFF and climb to ``alt_m`` above home (None = param)."""
-        res = vehicle.set_mode(md.AUTO_TAKEOFF)
+        res = vehicle.set_mode(FlightMode.AUTO_TAKEOFF)
         if res.ok:
             self.nav.takeoff(alt_m, nav_state(vehicle))
             self._step_nav(vehicle)
@@ -143,7 +142,7 @@ class VehicleNavigator:
 
     def reposition(self, vehicle: Any, **kw: Any) -> Any:
         """DO_REPOSITION in geodetic form (see ``Navigator.reposition_global``), in AUTO.LOITER."""
-        res = vehicle.set_mode(md.AUTO_LOITER)
+        res = vehicle.set_mode(FlightMode.AUTO_LOITER)
         if res.ok:
             self.nav.reposition_global(**kw)
             self._step_nav(vehicle)
@@ -151,7 +150,9 @@ class VehicleNavigator:
 
     def hold_here(self, vehicle: Any) -> None:
         """Stop where the vehicle can and hold there (a new AUTO.LOITER, e.g. ending a goto)."""
-        self.nav.activate(NavMode.LOITER, nav_state(vehicle), vehicle.landed_state == ON_GROUND)
+        self.nav.activate(
+            FlightMode.AUTO_LOITER, nav_state(vehicle), vehicle.landed_state == ON_GROUND
+        )
         self._step_nav(vehicle)
 
     # ------------------------------------------------------------------------------ internals
@@ -168,8 +169,8 @@ class VehicleNavigator:
             vehicle.landed_state = LANDING
         elif out.phase != "landing" and vehicle.landed_state == LANDING:
             vehicle.landed_state = IN_AIR
-        if out.mode_request and out.mode_request != vehicle.mode.name:
-            vehicle.set_mode(md.mode_by_name(out.mode_request))
+        if out.mode_request is not None and out.mode_request != vehicle.mode:
+            vehicle.set_mode(out.mode_request)
 
     def _failsafes(self, vehicle: Any) -> None:
         truth = vehicle.sim.truth()
@@ -193,7 +194,7 @@ class VehicleNavigator:
             self.notify(ev.severity, ev.text)
             if ev.mode is None:
                 continue
-            if ev.mode != vehicle.mode.name and not vehicle.set_mode(md.mode_by_name(ev.mode)).ok:
-                vehicle.set_mode(md.AUTO_LAND)  # e.g. RTL without a position: land here
+            if ev.mode != vehicle.mode and not vehicle.set_mode(ev.mode).ok:
+                vehicle.set_mode(FlightMode.AUTO_LAND)  # e.g. RTL without a position: land here
             # Reported until disarm or until the user picks a mode (set_mode clears it).
             vehicle.failsafe = ev.kind

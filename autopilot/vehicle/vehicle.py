@@ -1,0 +1,478 @@
+"""The vehicle: flight modes, arming, landed state, failsafes, and one control sample per
+tick (sensors -> estimator -> setpoint -> FlightControl -> physics).
+
+Modes flown here: MANUAL / STABILIZED / ALTCTL / OFFBOARD (their setpoints:
+``autopilot/vehicle/setpoints.py``). AUTO modes and POSCTL belong to the navigator: the vehicle
+owns ``self.navigator`` (None until the runtime sets it) and delegates to it through
+``autopilot.navigation.seam.NavigatorSeam``; without one those modes are refused with
+UNSUPPORTED. The land detector, the loss-of-control monitor and the prearm checks are pure
+(``land_detector.py``, ``loss_of_control.py``, ``prearm.py``); this class holds the state
+machine around them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+
+from autopilot.control import (
+    ControlDesign,
+    DesignError,
+    FlightControl,
+    Geometry,
+    Measurement,
+    Setpoint,
+)
+from autopilot.core import (
+    UNSUPPORTED_MODES,
+    FlightMode,
+    LandedState,
+    Outcome,
+    ResultCode,
+    Severity,
+)
+from autopilot.estimator import Estimate, Estimator
+from autopilot.geo import Home
+from autopilot.navigation.seam import NavigatorSeam
+from autopilot.parameters import ParamStore
+from autopilot.vehicle.land_detector import LandDetector, LandInputs
+from autopilot.vehicle.loss_of_control import LossOfControlMonitor, Reach
+from autopilot.vehicle.prearm import PrearmInputs, prearm_failures
+from autopilot.vehicle.setpoints import ManualInput, ManualSetpoints, OffboardTarget
+
+IDLE_FRACTION = 0.3  # commanded thrust below this share of hover weight = idle (no adaptation)
+#: COM_OBL_ACT: what to do when the offboard setpoints stop (PX4 values of the parameter)
+OFFBOARD_LOSS_ACTION = {
+    1: FlightMode.AUTO_LOITER,
+    2: FlightMode.AUTO_LAND,
+    3: FlightMode.AUTO_RTL,
+}
+
+
+class Vehicle:
+    """State machine and control sample around one :class:`simulator.Simulation`."""
+
+    def __init__(
+        self,
+        sim,
+        store: ParamStore,
+        home: Home,
+        controller: str = "fhybrid",
+        notify: Callable[[int, str], None] | None = None,
+        ts_s: float = 0.01,
+    ) -> None:
+        """``sim``: a ``simulator.Simulation``; ``notify(severity, text)`` tells the user;
+        ``ts_s``: the control period the scheduler runs (CTL_RATE_HZ at start)."""
+        self.sim = sim
+        self.p = sim.params
+        self.store = store
+        self.home = home
+        self.notify = notify or (lambda sev, text: None)
+        self.navigator: NavigatorSeam | None = None  # the runtime sets this
+        field_ned = np.asarray(self.p.sensors.mag_field_ned_gauss, dtype=float)
+        self.estimator = Estimator(
+            self.p.gravity_m_s2, declination_rad=math.atan2(field_ned[1], field_ned[0])
+        )
+        self.geometry = Geometry.from_sim_params(self.p)
+        self.hover_thrust_n = self.p.mass_kg * self.p.gravity_m_s2
+        self.max_thrust_n = 3.0 * self.p.kf * self.p.max_rotor_speed_rad_s**2
+        self.controller_name = controller
+        self.fc: FlightControl | None = None
+        self.design_error = ""
+        self.mode: FlightMode = FlightMode.STABILIZED
+        self.armed = False
+        self.time_s = 0.0
+        self.landed_state = LandedState.ON_GROUND
+        self.failsafe = ""  # non-empty while a failsafe is active (its name)
+        self.offboard: OffboardTarget | None = None
+        self.manual: ManualInput | None = None
+        self.setpoint = Setpoint((0.0, 0.0, 0.0), None, 0.0, None)
+        self.thrust_cmd_n = 0.0  # what the controller asked last (total, N)
+        self.w_ref = np.zeros(3)
+        self.alpha_cmd = 0.0
+        self.est: Estimate = self.estimator.estimate()
+        self.sensors = sim.sensors()
+        self.internals: dict[str, float] = {}
+        self._idle = np.zeros(3)
+        self.land = LandDetector()
+        self.pilot = ManualSetpoints(self.hover_thrust_n, self.max_thrust_n)
+        g = self.geometry
+        self.loc = LossOfControlMonitor(
+            Reach.of(g.max_thrust_n, g.arm_length_m, g.kf, g.km),
+            0.1 * self.p.max_rotor_speed_rad_s,
+        )
+        self._armed_at = 0.0
+        self._position_valid = True
+        self._adapt_locked = False  # True after a loss-of-control recovery, until disarmed
+        self.loss_of_control_count = 0
+        self.ts_s = float(ts_s)
+        self._install_param_hooks()
+        self.rebuild_controller()
+        self._apply_sim_params()
+
+    # -- controller ----------------------------------------------------------------------------
+    def rebuild_controller(self) -> bool:
+        """(Re)design the controller from the CTL_* parameters at the running ``ts_s``; keeps
+        the old one on failure."""
+        s = self.store
+        ts = self.ts_s
+        name = ("fhybrid", "arst")[int(s["CTL_TYPE"])]
+        try:
+            design = ControlDesign.from_sim_params(
+                self.p,
+                ts_s=ts,
+                poles_rad_s=(s["CTL_POLE_SLOW"],) * 2 + (s["CTL_POLE_FAST"],) * 2,
+                observer_rad_s=s["CTL_POLE_OBS"],
+                adapt_gain=s["CTL_ADAPT_G0"],
+                adapt_band=s["CTL_ADAPT_BAND"],
+                fuzzy="rates" if s["CTL_FUZZY"] else "off",
+                rls_forgetting=s["CTL_RLS_LAMBDA"],
+            )
+            fc = FlightControl(design, self.geometry, controller=name)
+        except (DesignError, ValueError) as exc:
+            self.design_error = str(exc)
+            self.notify(Severity.ERROR, f"controller design failed: {exc}"[:200])
+            return False
+        self.fc = fc
+        self.controller_name = name
+        self.design_error = ""
+        return True
+
+    def _install_param_hooks(self) -> None:
+        s = self.store
+
+        def only_disarmed(name: str, value: float) -> str | None:
+            if self.armed:
+                return f"{name} can only change while disarmed"
+            return None
+
+        s.add_validator("CTL_", only_disarmed)
+        s.on_change("CTL_", lambda n, v: self._controller_param_changed(n))
+        s.on_change("SIM_", self._sim_param_changed)
+
+    def _controller_param_changed(self, name: str) -> None:
+        if name == "CTL_RATE_HZ":
+            return  # the runtime changes the schedule, then redesigns (or defers to restart)
+        if self.rebuild_controller():
+            self.notify(Severity.INFO, f"{self.controller_name} controller redesigned ({name})")
+
+    def _sim_param_changed(self, name: str, value: float) -> None:
+        self._apply_sim_params()
+        self.notify(Severity.NOTICE, f"simulation: {name} = {value:g}")
+
+    def _apply_sim_params(self) -> None:
+        s, sim = self.store, self.sim
+        sim.set_wind((s["SIM_WIND_N"], s["SIM_WIND_E"], s["SIM_WIND_D"]), s["SIM_WIND_TURB"])
+        sim.set_noise(bool(s["SIM_NOISE"]))
+        for i, n in enumerate(("SIM_MOT1_EFF", "SIM_MOT2_EFF", "SIM_MOT3_EFF")):
+            sim.set_motor_efficiency(i, s[n])
+        sim.set_servo_stuck(math.radians(s["SIM_SRV_ANG"]) if s["SIM_SRV_STUCK"] else None)
+        sim.set_disturbance_torque((s["SIM_DIST_L"], s["SIM_DIST_M"], s["SIM_DIST_N"]))
+
+    # -- the control sample --------------------------------------------------------------------
+    def control_step(self, t_s: float) -> None:
+        """One sample at ``t_s``: read sensors, estimate, control, advance physics by Ts."""
+        self.time_s = t_s
+        sens = self.sim.sensors()
+        if self.store.values["SIM_GPS_FAIL"]:
+            sens = _without_gps(sens)
+        self.sensors = sens
+        # disarmed on the ground the estimator converges fast (bias learnt before take-off)
+        at_rest = not self.armed and self.landed_state == LandedState.ON_GROUND
+        est = self.estimator.update(sens, self.ts_s, at_rest)
+        self.est = est
+        fc = self.fc
+        if self.armed and fc is not None:
+            sp = self._mode_setpoint(est)
+            self.setpoint = sp
+            meas = Measurement(
+                est.euler_rad,
+                est.omega_body_rad_s,
+                -est.position_ned_m[2],
+                -est.velocity_ned_m_s[2],
+            )
+            # Adapt only in flight: on its legs or at idle thrust the plant is not the flying
+            # vehicle, and what RLS / the MIT rule learn there detunes (ARST: destabilises)
+            # the controller for take-off (docs/CONTROL.md, notes for the runtime).
+            idle = self.thrust_cmd_n < IDLE_FRACTION * self.hover_thrust_n
+            fc.freeze_adaptation(
+                self.landed_state != LandedState.IN_AIR or idle or self._adapt_locked
+            )
+            try:
+                act = fc.step(meas, sp)
+            except ValueError as exc:
+                act = None
+                if _finite_measurement(meas):
+                    # the measurement is fine, so the controller itself went non-finite: recover
+                    # like any other loss of control and give the nominal design one sample
+                    self._recover(meas, f"controller output not finite ({exc})"[:120])
+                    try:
+                        act = self.fc.step(meas, self.setpoint)
+                    except ValueError:
+                        act = None
+                if act is None:
+                    self._emergency_disarm(f"controller refused its input: {exc}")
+                    self.sim.step(self._idle, 0.0, self.ts_s)
+                    return
+            else:
+                self._watch_control(meas, act)
+            self.w_ref = act.w_ref_rad_s
+            self.alpha_cmd = act.alpha_rad
+            self.thrust_cmd_n = act.thrust_n
+            self.sim.step(act.w_ref_rad_s, act.alpha_rad, self.ts_s)
+        else:
+            self.w_ref = self._idle
+            self.alpha_cmd = 0.0
+            self.thrust_cmd_n = 0.0
+            self.sim.step(self._idle, 0.0, self.ts_s)
+
+    # -- loss of control -----------------------------------------------------------------------
+    def _watch_control(self, meas: Measurement, act) -> None:
+        """Detect a diverging controller or a vehicle out of control (``loss_of_control.py``),
+        and recover."""
+        why = self.loc.check(
+            self.time_s,
+            self.ts_s,
+            act.thrust_n,
+            act.torque_nm,
+            meas.euler_rad,
+            self.store.values["MPC_TILTMAX_AIR"],
+            self.w_ref,
+            lambda: self.sim.truth().rotor_speed_rad_s,
+            self.failsafe.startswith("motor"),
+        )
+        if why is not None:
+            self._recover(meas, why)
+
+    def _recover(self, meas: Measurement, why: str) -> None:
+        """Loss of control: say so (CRITICAL), replace the controller by its nominal design
+        with adaptation off until disarmed, and hold level at the current height in ALTCTL
+        (the sticks, if any, fly it from there; centred they hold level and height)."""
+        self.loss_of_control_count += 1
+        self.loc.restart(self.time_s)
+        self._adapt_locked = True
+        old = self.fc
+        if not self.rebuild_controller():
+            self.fc = old  # keep the running one (rebuild_controller already said why)
+        h = float(meas.altitude_m)
+        level = Setpoint((0.0, 0.0, float(meas.euler_rad[2])), h, None, None)
+        self.fc.reset(meas, level)
+        self.fc.freeze_adaptation(True)
+        self.setpoint = level
+        self.notify(
+            Severity.CRITICAL,
+            f"loss of control: {why}; {self.controller_name} reset to its nominal design, "
+            "adaptation off, holding level in ALTCTL"[:200],
+        )
+        self.failsafe = "loss of control"
+        if self.mode != FlightMode.ALTCTL:
+            # not AUTO.LAND: its position hold asks up to MPC_TILTMAX_AIR at once to win back
+            # the drift of the excursion, the opposite of calming a vehicle that just lost it
+            self._enter_mode(FlightMode.ALTCTL)
+        self.pilot.alt_sp = h
+
+    def _mode_setpoint(self, est: Estimate) -> Setpoint:
+        mode = self.mode
+        if mode == FlightMode.OFFBOARD and self.offboard is not None:
+            return self.pilot.offboard(
+                self.store.values, self.offboard, est, self.setpoint, self.ts_s
+            )
+        if self.navigator is not None and self.navigator.handles(mode):
+            return self.navigator.setpoint(self)
+        return self.pilot.manual(
+            self.store.values,
+            self.manual,
+            self.time_s,
+            est,
+            mode != FlightMode.MANUAL and mode != FlightMode.STABILIZED,
+            self.landed_state == LandedState.ON_GROUND,
+            self.ts_s,
+        )
+
+    # -- slow logic (20 Hz) --------------------------------------------------------------------
+    def slow_step(self, t_s: float) -> None:
+        """Landed state, auto-disarm, offboard/manual loss, navigator tick."""
+        self.time_s = t_s
+        s = self.store.values
+        est = self.est
+        prev = self.landed_state
+        self.landed_state = self.land.step(
+            prev,
+            LandInputs(
+                t_s,
+                -est.position_ned_m[2],
+                -est.velocity_ned_m_s[2],
+                self.armed,
+                self.thrust_cmd_n,
+                self.hover_thrust_n,
+            ),
+        )
+        on_ground = self.landed_state == LandedState.ON_GROUND
+        if prev != LandedState.ON_GROUND and on_ground and self.armed:
+            self.notify(Severity.INFO, "landed")
+        if self.armed and on_ground:
+            took_off = self.land.took_off
+            if (
+                took_off
+                and s["COM_DISARM_LAND"] > 0
+                and self.land.on_ground_for_s(t_s) >= s["COM_DISARM_LAND"]
+            ):
+                self._disarm("auto-disarmed after landing")
+            elif (
+                not took_off
+                and s["COM_DISARM_PRFLT"] > 0
+                and t_s - self._armed_at >= s["COM_DISARM_PRFLT"]
+            ):
+                self._disarm("auto-disarmed: no takeoff after arming")
+        if est.position_valid != self._position_valid:
+            self._position_valid = est.position_valid
+            if est.position_valid:
+                self.notify(Severity.INFO, "GPS position regained")
+            else:
+                self.notify(Severity.WARNING, "GPS position lost: horizontal estimate dead-reckons")
+        if self.mode == FlightMode.OFFBOARD and self.armed:
+            o = self.offboard
+            if o is None or t_s - o.time_s > s["COM_OF_LOSS_T"]:
+                self._offboard_lost()
+        if self.navigator is not None:
+            self.navigator.tick(self)
+
+    def _offboard_lost(self) -> None:
+        act = int(self.store["COM_OBL_ACT"])
+        target = OFFBOARD_LOSS_ACTION.get(act, FlightMode.ALTCTL)
+        if target.is_auto and (
+            self.navigator is None
+            or not self.navigator.handles(target)
+            or self.navigator.can_enter(target, self) is not None
+        ):
+            target = FlightMode.ALTCTL
+        self.failsafe = "offboard"
+        self.notify(
+            Severity.WARNING, f"failsafe: offboard setpoints lost, switching to {target.label}"
+        )
+        self._enter_mode(target)
+
+    # -- user requests -------------------------------------------------------------------------
+    def prearm_failures(self) -> list[str]:
+        """Reasons the vehicle may not arm now (empty = ready)."""
+        phi, theta, _ = self.est.euler_rad
+        return prearm_failures(
+            PrearmInputs(
+                controller_ready=self.fc is not None,
+                design_error=self.design_error,
+                estimator_aligned=self.estimator.aligned,
+                roll_rad=phi,
+                pitch_rad=theta,
+                battery_remaining=self.battery_remaining(),
+                mode=self.mode,
+                position_valid=self.est.position_valid,
+                offboard_fresh=self._offboard_fresh(),
+            ),
+            self.store.values,
+        )
+
+    def battery_remaining(self) -> float:
+        return float(self.sim.truth().battery_remaining)
+
+    def arm(self, force: bool = False) -> Outcome:
+        if self.armed:
+            return Outcome(ResultCode.ACCEPTED)
+        if self.fc is None:
+            return Outcome(
+                ResultCode.DENIED, f"arming refused: controller unavailable: {self.design_error}"
+            )
+        if not force:
+            why = self.prearm_failures()
+            if why:
+                return Outcome(ResultCode.DENIED, "arming refused: " + "; ".join(why))
+            if self.landed_state != LandedState.ON_GROUND:
+                return Outcome(
+                    ResultCode.DENIED, "arming refused: not on the ground (force to override)"
+                )
+        self.armed = True
+        self._armed_at = self.time_s
+        self.loc.restart(self.time_s)
+        self.land.took_off = self.landed_state != LandedState.ON_GROUND
+        self.pilot.alt_sp = None
+        e = self.est
+        self.fc.reset(
+            Measurement(
+                e.euler_rad, e.omega_body_rad_s, -e.position_ned_m[2], -e.velocity_ned_m_s[2]
+            )
+        )
+        self.notify(Severity.INFO, "armed" + (" (forced)" if force else ""))
+        return Outcome(ResultCode.ACCEPTED)
+
+    def disarm(self, force: bool = False) -> Outcome:
+        if not self.armed:
+            return Outcome(ResultCode.ACCEPTED)
+        if self.landed_state != LandedState.ON_GROUND and not force:
+            return Outcome(ResultCode.DENIED, "disarm refused: in the air (force to override)")
+        self._disarm("disarmed" + (" (forced)" if force else ""))
+        return Outcome(ResultCode.ACCEPTED)
+
+    def _disarm(self, text: str) -> None:
+        self.armed = False
+        self.loc.forget_rotors()
+        self.land.took_off = False
+        self._adapt_locked = False
+        self.failsafe = ""
+        self.notify(Severity.INFO, text)
+
+    def _emergency_disarm(self, text: str) -> None:
+        self.armed = False
+        self.loc.forget_rotors()
+        self._adapt_locked = False
+        self.notify(Severity.CRITICAL, f"emergency disarm: {text}"[:200])
+
+    def set_mode(self, mode: FlightMode) -> Outcome:
+        """Request a mode change (from DO_SET_MODE, SET_MODE or a script)."""
+        if mode == self.mode:
+            return Outcome(ResultCode.ACCEPTED)
+        if mode in UNSUPPORTED_MODES:
+            return Outcome(ResultCode.UNSUPPORTED, f"{mode.label} is not supported")
+        nav = self.navigator
+        if mode.is_auto or mode == FlightMode.POSCTL:
+            if nav is None or not nav.handles(mode):
+                return Outcome(ResultCode.UNSUPPORTED, f"{mode.label} not available (no navigator)")
+            why = nav.can_enter(mode, self)
+            if why:
+                return Outcome(ResultCode.DENIED, f"{mode.label} refused: {why}")
+        if mode == FlightMode.OFFBOARD and not self._offboard_fresh():
+            return Outcome(
+                ResultCode.TEMPORARILY_REJECTED, "OFFBOARD refused: stream setpoints first"
+            )
+        self.failsafe = ""  # the user took over
+        self._enter_mode(mode)
+        return Outcome(ResultCode.ACCEPTED)
+
+    def _enter_mode(self, mode: FlightMode) -> None:
+        self.mode = mode
+        self.pilot.reset()
+        if self.navigator is not None and self.navigator.handles(mode):
+            self.navigator.enter(mode, self)
+        self.notify(Severity.INFO, f"mode {mode.label}")
+
+    def _offboard_fresh(self) -> bool:
+        o = self.offboard
+        return o is not None and self.time_s - o.time_s <= self.store["COM_OF_LOSS_T"]
+
+    # -- inputs from the link ------------------------------------------------------------------
+    def set_offboard_target(self, target: OffboardTarget) -> None:
+        self.offboard = target
+
+    def set_manual_input(self, m: ManualInput) -> None:
+        self.manual = m
+
+
+def _finite_measurement(m: Measurement) -> bool:
+    vals = (*m.euler_rad, *m.omega_body_rad_s, m.altitude_m, m.climb_m_s)
+    return all(math.isfinite(float(x)) for x in vals)
+
+
+def _without_gps(s):
+    """A copy of a sensor sample with the GPS reporting no fix (SIM_GPS_FAIL)."""
+    return replace(s, gps_fix=0, gps_satellites=0)
