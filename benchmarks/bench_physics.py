@@ -3,7 +3,8 @@
     .venv/bin/python benchmarks/bench_physics.py [--quick]
 
 Figures: single-vehicle physics steps/s (full BLDC model, 1 ms fast integrator and the 1e-4 s
-RK4 reference), batch vehicle-steps/s at several N, the cost of one Simulation.step(dt=0.01)
+RK4 reference), batch vehicle-steps/s at several N (the vectorised kernel, median of the
+repeats), the cost of one Simulation.step(dt=0.01)
 call from Python (what the runtime pays 100 times per simulated second), truth()/sensors()
 cost, and the import + first-step time with a cold and a warm numba cache (subprocesses).
 The JIT is warmed before every timing. Each figure is the best of many short runs, the
@@ -90,7 +91,18 @@ def bench_step_call(n_calls: int, repeats: int) -> tuple[float, float, float]:
     )
 
 
+def _median(fn, repeats: int) -> float:
+    """Median wall time [s] of repeats calls."""
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts))
+
+
 def bench_batch(n_vehicles: int, n_steps: int, repeats: int) -> float:
+    """Vehicle-steps/s of BatchSimulation.step (the vectorised kernel), one core, median."""
     p = load_params("realistic")
     t = hover_trim(p)
     b = BatchSimulation(p, n_vehicles)
@@ -99,7 +111,7 @@ def bench_batch(n_vehicles: int, n_steps: int, repeats: int) -> float:
     a = np.full(n_vehicles, t.alpha_rad)
     b.step(w, a, 1e-3)  # warm
     dt_call = n_steps * 1e-3
-    return n_vehicles * n_steps / _best(lambda: b.step(w, a, dt_call), repeats)
+    return n_vehicles * n_steps / _median(lambda: b.step(w, a, dt_call), repeats)
 
 
 _FIRST_STEP = (
@@ -140,9 +152,12 @@ def main() -> None:
         f"  ({f * 1e-4:,.1f}x real time)"
     )
     for n in (10, 100, 1000, 10000):
-        steps = max(4, 20_000 // n)
+        steps = max(20, 200_000 // n)
         f = bench_batch(n, steps, rep)
-        print(f"  batch N = {n:5d}, fast 1 ms step                : {f:12,.0f} vehicle-steps/s")
+        print(
+            f"  batch N = {n:5d}, fast 1 ms step, 1 worker       : {f:12,.0f} vehicle-steps/s"
+            " (median)"
+        )
     step_s, truth_s, sens_s = bench_step_call(500, rep)
     print(
         f"  Simulation.step(dt=0.01) from Python (10 substeps): {step_s * 1e6:8.1f} us/call"

@@ -1,10 +1,12 @@
 """N vehicles stepped at once as arrays (Monte-Carlo sweeps).
 
-Every vehicle runs exactly the single-vehicle kernel (simulator.kernel.substep), so a batch
-gives bit-identical results to N separate Simulation runs with the same inputs. Vehicles may
-carry different parameters (pass a sequence of SimParams), which is what robustness sweeps
-need. Steady wind and disturbance torques are per vehicle; the batch has no sensors and no
-turbulence (sweeps that need them use Simulation).
+The state lives in structure-of-arrays blocks of :data:`simulator.vkernel.W` vehicles, and the
+step is the vectorised kernel (:mod:`simulator.vkernel`): the same operations as the
+single-vehicle kernel (simulator.kernel.substep), several vehicles per SIMD instruction, so a
+batch gives bit-identical results to N separate Simulation runs with the same inputs (tested).
+Vehicles may carry different parameters (pass a sequence of SimParams), which is what
+robustness sweeps need. Steady wind and disturbance torques are per vehicle; the batch has no
+sensors and no turbulence (sweeps that need them use Simulation).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import numpy as np
 
 from simulator import kernel
 from simulator import layout as L
+from simulator import vkernel as VK
 from simulator.frames import euler_from_quat
 from simulator.params import SimParams, pack
 from simulator.simulation import SimulationDiverged, initial_state
@@ -46,10 +49,36 @@ class BatchSimulation:
         self.seed_sequence = np.random.SeedSequence(seed)
         self._dt = plist[0].physics_dt_s
         self._p = np.ascontiguousarray(np.stack([pack(p) for p in plist]))
-        self._x = np.zeros((self.n, L.NX))
-        self._u = np.zeros((self.n, L.NU))
+        self._blocks = VK.new_blocks(self.n)
+        self._put(VK.R_P, self._p)
+        VK.prepare(self._blocks, self._dt)
         self._steps = 0
         self.reset()
+
+    # --- block storage: rows of W lanes; lanes past n copy vehicle n - 1 (finite, like it)
+    def _get(self, row: int, k: int = 1) -> np.ndarray:
+        """Rows row..row+k-1 of every vehicle as an (n, k) array (a copy)."""
+        nb, w = self._blocks.shape[0], VK.W
+        a = self._blocks[:, row * w : (row + k) * w].reshape(nb, k, w)
+        return a.transpose(0, 2, 1).reshape(nb * w, k)[: self.n].copy()
+
+    def _put(self, row: int, values: np.ndarray) -> None:
+        """Write an (n, k) array into rows row..row+k-1 (padding lanes get the last vehicle)."""
+        nb, w = self._blocks.shape[0], VK.W
+        v = np.asarray(values, dtype=float).reshape(self.n, -1)
+        k = v.shape[1]
+        full = np.concatenate([v, np.repeat(v[-1:], nb * w - self.n, axis=0)])
+        self._blocks[:, row * w : (row + k) * w] = (
+            full.reshape(nb, w, k).transpose(0, 2, 1).reshape(nb, k * w)
+        )
+
+    @property
+    def _x(self) -> np.ndarray:
+        return self._get(VK.R_X, L.NX)
+
+    @property
+    def _u(self) -> np.ndarray:
+        return self._get(VK.R_U, L.NU)
 
     def reset(
         self,
@@ -75,15 +104,18 @@ class BatchSimulation:
         vel = rows("velocity_body_m_s", velocity_body_m_s)
         eul = rows("euler_rad", euler_rad)
         om = rows("omega_body_rad_s", omega_body_rad_s)
+        x = np.zeros((self.n, L.NX))
         for k, p in enumerate(self.params):
-            self._x[k] = initial_state(p, pos[k], vel[k], eul[k], om[k], on_ground, motors_at_hover)
-        self._u[:] = 0.0
-        self._u[:, L.U_EFF0 : L.U_EFF0 + 3] = 1.0
+            x[k] = initial_state(p, pos[k], vel[k], eul[k], om[k], on_ground, motors_at_hover)
+        u = np.zeros((self.n, L.NU))
+        u[:, L.U_EFF0 : L.U_EFF0 + 3] = 1.0
         if motors_at_hover:
             for k, p in enumerate(self.params):
                 t = hover_trim(p)
-                self._u[k, L.U_WREF0 : L.U_WREF0 + 3] = t.w_rad_s
-                self._u[k, L.U_ALPHA_CMD] = t.alpha_rad
+                u[k, L.U_WREF0 : L.U_WREF0 + 3] = t.w_rad_s
+                u[k, L.U_ALPHA_CMD] = t.alpha_rad
+        self._put(VK.R_X, x)
+        self._put(VK.R_U, u)
         self._steps = 0
 
     @property
@@ -108,12 +140,19 @@ class BatchSimulation:
             raise ValueError("w_ref_rad_s: must be finite and >= 0")
         if not np.all(np.isfinite(a)):
             raise ValueError("alpha_cmd_rad: must be finite")
-        self._u[:, L.U_WREF0 : L.U_WREF0 + 3] = w
-        self._u[:, L.U_ALPHA_CMD] = a
-        before = self._x.copy()
-        kernel.advance_batch(self._x, self._u, self._p, self._dt, nsub)
-        if not np.all(np.isfinite(self._x)):
-            self._x[:] = before
+        self._put(VK.R_U + L.U_WREF0, w)
+        self._put(VK.R_U + L.U_ALPHA_CMD, a)
+        xrows = slice(VK.R_X * VK.W, (VK.R_X + L.NX) * VK.W)
+        before = self._blocks[:, xrows].copy()
+        if VK.EXACT:
+            ok = VK.advance_blocks(self._blocks, self._dt, nsub)
+        else:  # SVML would change vectorised sin/cos in the last bits: scalar kernel instead
+            x = self._x
+            kernel.advance_batch(x, self._u, self._p, self._dt, nsub)
+            self._put(VK.R_X, x)
+            ok = bool(np.all(np.isfinite(x)))
+        if not ok:
+            self._blocks[:, xrows] = before
             raise SimulationDiverged(
                 "a vehicle's state became non-finite; the step was rolled back"
             )
@@ -125,66 +164,70 @@ class BatchSimulation:
         a = np.asarray(mean_ned_m_s, dtype=float)
         if a.shape not in ((3,), (self.n, 3)) or not np.all(np.isfinite(a)):
             raise ValueError(f"mean_ned_m_s: expected finite (3,) or ({self.n}, 3)")
-        self._u[:, L.U_WIND_N : L.U_WIND_D + 1] = a
+        self._put(VK.R_U + L.U_WIND_N, np.broadcast_to(a, (self.n, 3)))
 
     def set_disturbance_torque(self, body_nm) -> None:
         """External torque, body FRD [N m]: one 3-vector or (n, 3)."""
         a = np.asarray(body_nm, dtype=float)
         if a.shape not in ((3,), (self.n, 3)) or not np.all(np.isfinite(a)):
             raise ValueError(f"body_nm: expected finite (3,) or ({self.n}, 3)")
-        self._u[:, L.U_TAU_X : L.U_TAU_Z + 1] = a
+        self._put(VK.R_U + L.U_TAU_X, np.broadcast_to(a, (self.n, 3)))
 
     def set_motor_efficiency(self, eff) -> None:
         """Rotor effectiveness 0..1: (3,) for all vehicles or (n, 3)."""
         a = np.asarray(eff, dtype=float)
         if a.shape not in ((3,), (self.n, 3)) or not np.all((a >= 0.0) & (a <= 1.0)):
             raise ValueError(f"eff: expected values in [0, 1], shape (3,) or ({self.n}, 3)")
-        self._u[:, L.U_EFF0 : L.U_EFF0 + 3] = a
+        self._put(VK.R_U + L.U_EFF0, np.broadcast_to(a, (self.n, 3)))
 
     def set_servo_stuck(self, angle_rad) -> None:
         """Tail servo stuck per vehicle: (n,) angles [rad], NaN = free; or one value / None
         for all vehicles."""
         if angle_rad is None:
-            self._u[:, L.U_SERVO_STUCK] = 0.0
+            self._put(VK.R_U + L.U_SERVO_STUCK, np.zeros(self.n))
             return
         a = np.broadcast_to(np.asarray(angle_rad, dtype=float), (self.n,))
         lims = self._p[:, L.P_SERVO_LIM]
         stuck = ~np.isnan(a)
         if np.any(np.isinf(a)) or np.any(np.abs(a[stuck]) > lims[stuck]):
             raise ValueError("angle_rad: stuck angles must be within each vehicle's servo limit")
-        self._u[:, L.U_SERVO_STUCK] = stuck.astype(float)
-        self._u[stuck, L.U_SERVO_STUCK_RAD] = a[stuck]
-        self._x[stuck, L.X_ALPHA] = a[stuck]
+        u = self._u
+        x = self._x
+        u[:, L.U_SERVO_STUCK] = stuck.astype(float)
+        u[stuck, L.U_SERVO_STUCK_RAD] = a[stuck]
+        x[stuck, L.X_ALPHA] = a[stuck]
+        self._put(VK.R_U, u)
+        self._put(VK.R_X, x)
 
     # --- readout (arrays over vehicles)
     def state_matrix(self) -> np.ndarray:
         """A copy of the (n, NX) kernel states (layout.X_*)."""
-        return self._x.copy()
+        return self._x
 
     @property
     def position_ned_m(self) -> np.ndarray:
-        return self._x[:, L.X_PN : L.X_PD + 1].copy()
+        return self._get(VK.R_X + L.X_PN, 3)
 
     @property
     def velocity_ned_m_s(self) -> np.ndarray:
-        return self._x[:, L.X_VN : L.X_VD + 1].copy()
+        return self._get(VK.R_X + L.X_VN, 3)
 
     @property
     def omega_body_rad_s(self) -> np.ndarray:
-        return self._x[:, L.X_P : L.X_R + 1].copy()
+        return self._get(VK.R_X + L.X_P, 3)
 
     @property
     def rotor_speed_rad_s(self) -> np.ndarray:
-        return self._x[:, L.X_W0 : L.X_W0 + 3].copy()
+        return self._get(VK.R_X + L.X_W0, 3)
 
     @property
     def alpha_rad(self) -> np.ndarray:
-        return self._x[:, L.X_ALPHA].copy()
+        return self._get(VK.R_X + L.X_ALPHA)[:, 0]
 
     @property
     def on_ground(self) -> np.ndarray:
-        return self._x[:, L.X_GROUND] > 0.5
+        return self._get(VK.R_X + L.X_GROUND)[:, 0] > 0.5
 
     @property
     def euler_rad(self) -> np.ndarray:
-        return np.array([euler_from_quat(q) for q in self._x[:, L.X_QW : L.X_QZ + 1]])
+        return np.array([euler_from_quat(q) for q in self._get(VK.R_X + L.X_QW, 4)])
