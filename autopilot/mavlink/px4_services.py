@@ -13,6 +13,7 @@ from pathlib import Path
 
 from autopilot.flight_log import LOG_PERIOD_S, FlightLogger, default_log_dir
 from autopilot.mavlink.codec import M
+from autopilot.mavlink.commands import DENIED, Command, Result
 from autopilot.mavlink.log_files import LogFileService
 
 SEA_LEVEL_PA = 101325.0
@@ -33,6 +34,11 @@ class Px4Services:
         tel = rt.telemetry
         tel.add_stream(M.MAVLINK_MSG_ID_HIGHRES_IMU, lambda: [self.highres_imu()], "TEL_IMU_HZ")
         tel.add_stream(M.MAVLINK_MSG_ID_SCALED_IMU, lambda: [self.scaled_imu()], "TEL_IMU_HZ")
+        from autopilot.failure_injection import FailureInjector
+
+        self.failures = FailureInjector(rt.sim, rt.store, seed=cfg.seed)
+        self.failures.install()
+        rt.commands.register(M.MAV_CMD_INJECT_FAILURE, self._cmd_inject_failure)
 
     # -- runtime hooks -------------------------------------------------------------------------
     def schedule(self, scheduler) -> None:
@@ -43,6 +49,20 @@ class Px4Services:
 
     def close(self) -> None:
         self.logger.close()
+
+    # -- commands ------------------------------------------------------------------------------
+    def _cmd_inject_failure(self, cmd: Command, peer) -> Result:
+        vals = [cmd.p(i) for i in (1, 2, 3)]
+        if not cmd.given(1) or not cmd.given(2):
+            return Result(DENIED, text="INJECT_FAILURE: param1 (unit) and param2 (type) needed")
+        inst = vals[2] if cmd.given(3) else 0.0
+        if any(v != int(v) for v in (vals[0], vals[1], inst)):
+            return Result(DENIED, text="INJECT_FAILURE: unit, type and instance are whole numbers")
+        result, text = self.failures.inject(int(vals[0]), int(vals[1]), int(inst))
+        if result == 0:
+            self.rt.notify(M.MAV_SEVERITY_WARNING, text)  # every client and the log see it
+            return Result(result)
+        return Result(result, text=text)
 
     # -- logs ----------------------------------------------------------------------------------
     def finished_logs(self) -> list[Path]:
