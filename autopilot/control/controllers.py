@@ -16,6 +16,7 @@ import numpy as np
 from autopilot.control import kernels as K
 from autopilot.control.design import CHANNELS, ControlDesign
 from autopilot.control.fuzzy import FuzzySurface, load_surface
+from autopilot.control.polynomials import zoh_axis_model
 
 DEG = 180.0 / math.pi
 RECENTRE = {"phi": math.inf, "theta": math.inf, "psi": math.pi, "h": 2.0}
@@ -73,14 +74,36 @@ class _ChannelBank(abc.ABC):
         """Fill the zeroed state ``row`` of channel ``c`` (design ``ch``) for a start at rest."""
 
 
+def _vertex_plants(design: ControlDesign, ch) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The robust projection's vertex plants of channel ``ch``: the design model with the plant
+    gain and the actuator lag at the corners of the stated ranges (the centre is the design
+    model itself, checked anyway)."""
+    c = CHANNELS.index(ch.name)
+    tau = (design.tau_m_s, design.tau_m_s, design.tau_yaw, design.tau_m_s)[c]
+    out = []
+    for fk in sorted(set(design.robust_gain_range) | {1.0}):
+        for fl in sorted(set(design.robust_lag_range) | {1.0}):
+            if fk == 1.0 and fl == 1.0:
+                continue
+            out.append(zoh_axis_model(ch.gain_k * fk, tau * fl, design.ts_s))
+    return out
+
+
+def _spectral_radius(A, B, R, S) -> float:
+    return float(np.max(np.abs(np.roots(np.polyadd(np.polymul(A, R), np.polymul(B, S))))))
+
+
 class FHybridController(_ChannelBank):
     """F-Hybrid: RST pole placement + normalised MIT-rule MRAC + Mamdani supervisor.
 
-    ``theta = (r0, r1, s0, s1, s2, t0, t1)`` per channel starts at the nominal design and
+    ``theta = (r0, r1, s0, .., s_n, t0, t1)`` per channel starts at the nominal design and
     adapts against the nominal closed loop (the reference model); G_R, G_S, G_T scale the
     adaptation rates (CONTROL_SPEC §2). The projection keeps each coefficient within
     ``adapt_band`` of nominal (t1, nominally 0, within ``adapt_band * |t0|``) and refuses any
-    step after which the design closed loop has a root outside ``design.radius``.
+    step after which the design closed loop has a root outside ``design.radius`` (and, with
+    ``design.adapt_robust``, any step that leaves a vertex plant's closed loop less stable than
+    the nominal design leaves it). ``design.adapt_leak`` and ``design.adapt_dead_zone`` are
+    the sigma-modification and the dead zone (docs/CONTROL.md, robust adaptation).
     """
 
     name = "fhybrid"
@@ -91,18 +114,23 @@ class FHybridController(_ChannelBank):
         n = len(CHANNELS)
         cp = np.zeros((n, K.FH_NCP))
         band = design.adapt_band
+        self.vertex_radius = np.zeros(n)
         for c, ch in enumerate(design.channels):
+            deg = ch.S.shape[0] - 1  # n = 2, or 3 with integral action
+            npar = 5 + deg
+            it0 = 3 + deg
             cp[c, K.FH_A : K.FH_A + 3] = ch.A[1:]
             cp[c, K.FH_B : K.FH_B + 3] = ch.B
-            cp[c, K.FH_D : K.FH_D + 5] = ch.Ac[1:]
-            cp[c, K.FH_M : K.FH_M + 4] = ch.Am[1:]
-            cp[c, K.FH_A0] = ch.A0[1]
+            cp[c, K.FH_D : K.FH_D + deg + 3] = ch.Ac[1:]
+            cp[c, K.FH_A0 : K.FH_A0 + deg - 1] = ch.A0[1:]
+            cp[c, K.FH_INT] = 1.0 if ch.integral else 0.0
+            cp[c, K.FH_N] = float(deg)
             th = ch.theta
-            cp[c, K.FH_THN : K.FH_THN + 7] = th
+            cp[c, K.FH_THN : K.FH_THN + npar] = th
             width = band * np.abs(th)
-            width[6] = band * abs(th[5])  # t1 is nominally 0: bound it relative to t0
-            cp[c, K.FH_LO : K.FH_LO + 7] = th - width
-            cp[c, K.FH_HI : K.FH_HI + 7] = th + width
+            width[it0 + 1] = band * abs(th[it0])  # t1 is nominally 0: bound it relative to t0
+            cp[c, K.FH_LO : K.FH_LO + npar] = th - width
+            cp[c, K.FH_HI : K.FH_HI + npar] = th + width
             cp[c, K.FH_WRAP] = 1.0 if ch.name == "psi" else 0.0
             cp[c, K.FH_FSC] = 1.0 if ch.name == "h" else DEG
             cp[c, K.FH_RECENTRE] = RECENTRE[ch.name]
@@ -110,10 +138,29 @@ class FHybridController(_ChannelBank):
                 # gradient in relative (log) coordinates: every coefficient moves by a similar
                 # fraction of itself; t1 (nominally 0) is measured against t0
                 scale = np.abs(th)
-                scale[6] = abs(th[5])
-                cp[c, K.FH_W : K.FH_W + 7] = scale**2
+                scale[it0 + 1] = abs(th[it0])
+                cp[c, K.FH_W : K.FH_W + npar] = scale**2
             else:
-                cp[c, K.FH_W : K.FH_W + 7] = 1.0
+                cp[c, K.FH_W : K.FH_W + npar] = 1.0
+            cp[c, K.FH_LEAK] = design.adapt_leak
+            cp[c, K.FH_DZ] = design.adapt_dead_zone
+            if design.adapt_robust:
+                kept = []
+                worst = design.radius
+                for A, B in _vertex_plants(design, ch):
+                    rho = _spectral_radius(A, B, ch.R, ch.S)
+                    if rho < 1.0:  # a vertex the nominal design itself loses is not a guard
+                        kept.append((A, B))
+                        worst = max(worst, rho)
+                for v, (A, B) in enumerate(kept):
+                    o = K.FH_VA + 6 * v
+                    cp[c, o : o + 3] = A[1:]
+                    cp[c, o + 3 : o + 6] = B
+                cp[c, K.FH_NV] = float(len(kept))
+                # adaptation may not leave any vertex less stable than the nominal design
+                # leaves the worst one (nor than the design radius)
+                cp[c, K.FH_VRAD] = min(worst + 1e-9, 1.0)
+                self.vertex_radius[c] = cp[c, K.FH_VRAD]
         self._cp = cp
         self._x = np.zeros((n, K.FX_NX))
         self._u = np.zeros(n)
@@ -129,19 +176,22 @@ class FHybridController(_ChannelBank):
             design.fuzzy == "rates",
         )
         self.frozen = False
-        self._gain = design.adapt_gain
+        self._gain = self._base_gain()
         self.reset(np.zeros(n))
 
+    def _base_gain(self) -> float:
+        return self.design.adapt_gain
+
     def _reset_row(self, c: int, ch, row: np.ndarray, y0: float, uc0: float) -> None:
-        """Histories held at y = y0, u = 0, uc = uc0; filters at the matching equilibrium."""
+        """Histories held at y = y0, u = 0, uc = uc0; the sensitivity filters start from zero
+        (theta has not acted yet: d y / d theta = 0 before the first sample, whatever y0)."""
         org = y0 if ORIGIN_AT_RESET[ch.name] else 0.0
         row[K.FX_ORG] = org
-        row[K.FX_TH : K.FX_TH + 7] = ch.theta
-        row[K.FX_YH : K.FX_YH + 2] = y0 - org
-        row[K.FX_CH : K.FX_CH + 2] = uc0 - org
+        npar = ch.theta.shape[0]
+        row[K.FX_TH : K.FX_TH + npar] = ch.theta
+        row[K.FX_YH : K.FX_YH + 3] = y0 - org
+        row[K.FX_CH : K.FX_CH + 3] = uc0 - org
         row[K.FX_YMH : K.FX_YMH + 3] = y0 - org
-        row[K.FX_ZY : K.FX_ZY + 5] = (y0 - org) / float(np.sum(ch.Ac))
-        row[K.FX_ZC : K.FX_ZC + 4] = (uc0 - org) / float(np.sum(ch.Am))
         row[K.FX_EPREV] = (uc0 - y0) * self._cp[c, K.FH_FSC]
         row[K.FX_YPREV] = y0
         row[K.FX_YM] = y0
@@ -156,7 +206,7 @@ class FHybridController(_ChannelBank):
         parameters it has. For the runtime: freeze on the ground and at idle thrust, where
         the plant is not the flying vehicle the reference model describes."""
         self.frozen = bool(frozen)
-        self._gain = 0.0 if self.frozen else self.design.adapt_gain
+        self._gain = 0.0 if self.frozen else self._base_gain()
 
     def step(self, y, uc) -> np.ndarray:
         """One sample: returns ``u`` (a view reused between calls; copy it to keep it)."""
@@ -168,10 +218,9 @@ class FHybridController(_ChannelBank):
     def internals(self) -> dict[str, float]:
         """Adaptive parameters, fuzzy gains and errors per channel, e.g. ``phi.r0``."""
         out: dict[str, float] = {}
-        names = ("r0", "r1", "s0", "s1", "s2", "t0", "t1")
         for c, ch in enumerate(CHANNELS):
             row = self._x[c]
-            for i, nm in enumerate(names):
+            for i, nm in enumerate(self.design.channels[c].theta_names):
                 out[f"{ch}.{nm}"] = float(row[K.FX_TH + i])
             out[f"{ch}.G_R"] = float(row[K.FX_G])
             out[f"{ch}.G_S"] = float(row[K.FX_G + 1])
@@ -181,13 +230,28 @@ class FHybridController(_ChannelBank):
             out[f"{ch}.rejected"] = float(row[K.FX_REJ])
         return out
 
+    def _npar(self) -> int:
+        return self.design.channels[0].theta.shape[0]
+
     def sensitivities(self) -> np.ndarray:
-        """The last sensitivity vectors ``d y / d theta`` (4 x 7), as used by the MIT step."""
-        return self._x[:, K.FX_PHI : K.FX_PHI + 7].copy()
+        """The last sensitivity vectors ``d y / d theta`` (4 x 7, or 4 x 8 with integral
+        action), as used by the MIT step."""
+        return self._x[:, K.FX_PHI : K.FX_PHI + self._npar()].copy()
 
     def parameters(self) -> np.ndarray:
-        """Current ``theta`` (4 x 7)."""
-        return self._x[:, K.FX_TH : K.FX_TH + 7].copy()
+        """Current ``theta`` (4 x 7, or 4 x 8 with integral action)."""
+        return self._x[:, K.FX_TH : K.FX_TH + self._npar()].copy()
+
+
+class RSTController(FHybridController):
+    """The fixed pole-placement RST: F-Hybrid's design, law and safety layers, no adaptation
+    (the MIT gain is 0 whatever ``freeze`` says; the reference model still runs, so
+    ``internals()`` reports the model-following error)."""
+
+    name = "rst"
+
+    def _base_gain(self) -> float:
+        return 0.0
 
 
 class ARSTController(_ChannelBank):
@@ -201,6 +265,11 @@ class ARSTController(_ChannelBank):
     name = "arst"
 
     def __init__(self, design: ControlDesign):
+        if design.integral:
+            raise ValueError(
+                "the adaptive RST re-solves the plain (5x5) Diophantine: integral action is "
+                "an option of the fixed RST and F-Hybrid only"
+            )
         self.design = design
         n = len(CHANNELS)
         cp = np.zeros((n, K.AR_NCP))

@@ -18,7 +18,7 @@ from autopilot.control.polynomials import (
     closed_loop_poles,
     desired_polynomials,
     literal_axis_model,
-    solve_diophantine,
+    solve_diophantine_fixed,
     zoh_axis_model,
 )
 
@@ -30,7 +30,9 @@ Model = Literal["zoh", "paper_literal"]
 class ChannelDesign:
     """Design of one channel: model, desired poles and the resulting nominal RST.
 
-    Polynomials are in ``q``, highest power first. ``T = (t0 q + t1) A0``.
+    Polynomials are in ``q``, highest power first. ``T = (t0 q + t1) A0``. ``R = Hr R'``
+    with the fixed part ``Hr`` (``[1]``, or ``q - 1`` for integral action) and the free,
+    monic ``R' = q^2 + r0 q + r1``; deg R = deg S = deg T.
     """
 
     name: str
@@ -44,6 +46,20 @@ class ChannelDesign:
     S: np.ndarray
     t0: float
     t1: float
+    Hr: np.ndarray = field(default_factory=lambda: np.ones(1))
+    """Fixed factor of R: ``[1]`` (none) or ``[1, -1]`` (integral action, a pole at z = 1)."""
+
+    @property
+    def integral(self) -> bool:
+        return self.Hr.shape[0] > 1
+
+    @property
+    def Rp(self) -> np.ndarray:
+        """The free, monic part ``R' = q^2 + r0 q + r1`` of ``R = Hr R'``."""
+        if not self.integral:
+            return self.R
+        q, r = np.polydiv(self.R, self.Hr)
+        return q
 
     @property
     def Ac(self) -> np.ndarray:
@@ -56,8 +72,15 @@ class ChannelDesign:
 
     @property
     def theta(self) -> np.ndarray:
-        """Nominal adaptive parameter vector ``(r0, r1, s0, s1, s2, t0, t1)``."""
-        return np.array([self.R[1], self.R[2], *self.S, self.t0, self.t1])
+        """Nominal adaptive parameter vector ``(r0, r1, s0, .., s_n, t0, t1)`` (r0, r1 of R';
+        n = 2, or 3 with integral action)."""
+        rp = self.Rp
+        return np.array([rp[1], rp[2], *self.S, self.t0, self.t1])
+
+    @property
+    def theta_names(self) -> tuple[str, ...]:
+        ns = self.S.shape[0]
+        return ("r0", "r1", *(f"s{i}" for i in range(ns)), "t0", "t1")
 
     def poles(self) -> np.ndarray:
         return closed_loop_poles(self.A, self.B, self.R, self.S)
@@ -71,8 +94,14 @@ def design_channel(
     poles_rad_s: tuple[float, ...],
     observer_rad_s: float | None,
     model: Model = "zoh",
+    integral: bool = False,
 ) -> ChannelDesign:
-    """Pole-placement RST for one channel (Diophantine via the Sylvester system)."""
+    """Pole-placement RST for one channel (Diophantine via the Sylvester system).
+
+    ``integral``: put the fixed factor ``Hr = q - 1`` in R (integral action: zero steady error
+    under a constant input disturbance). The closed loop gains one pole, placed on the observer:
+    ``A0`` is squared (``q^2`` or ``(q - e^{-p0 Ts})^2``), so ``y/uc = B (t0 q + t1) / Am`` and
+    the reference model are the same as without it."""
     if model == "zoh":
         A, B = zoh_axis_model(gain_k, tau_m_s, ts_s)
     elif model == "paper_literal":
@@ -80,12 +109,15 @@ def design_channel(
     else:
         raise DesignError(f"unknown design model {model!r} (use 'zoh' or 'paper_literal')")
     Am, A0 = desired_polynomials(poles_rad_s, observer_rad_s, ts_s)
-    R, S = solve_diophantine(A, B, np.polymul(A0, Am))
+    Hr = np.array([1.0, -1.0]) if integral else np.ones(1)
+    if integral:
+        A0 = np.polymul(A0, A0)
+    R, S, _ = solve_diophantine_fixed(A, B, np.polymul(A0, Am), Hr)
     b1 = float(np.sum(B))
     if abs(b1) < 1e-300:
         raise DesignError(f"{name}: B(1) = 0, no DC gain to track with")
     t0 = float(np.sum(Am)) / b1  # unit DC gain of y/uc = B (t0 q + t1) / Am
-    return ChannelDesign(name, float(gain_k), A, B, Am, A0, R, S, t0, 0.0)
+    return ChannelDesign(name, float(gain_k), A, B, Am, A0, R, S, t0, 0.0, Hr)
 
 
 @dataclass(frozen=True)
@@ -108,6 +140,9 @@ class ControlDesign:
     """Actuator lag of the yaw channel: yaw torque comes from the tail tilt, so the servo time
     constant; None = tau_m_s (CONTROL_SPEC's single tau)."""
     gravity_m_s2: float = 9.80665
+    integral: bool = False
+    """Integral action: the fixed part ``Hr = q - 1`` in R (Landau's standard practice), for
+    the fixed RST and F-Hybrid; zero steady-state error under a constant torque."""
     # MIT rule (F-Hybrid)
     adapt_gain: float = 1.0
     """g0: base MIT adaptation gain; the fuzzy supervisor scales it by G/G_nominal."""
@@ -121,6 +156,21 @@ class ControlDesign:
     stability_radius: float | None = None
     """Projection rejects a step whose design closed loop has a root with modulus >= this;
     None = 0.95 at Ts >= 0.05 s, else 0.995 (CONTROL_SPEC §2)."""
+    adapt_leak: float = 0.0
+    """sigma-modification (Ioannou & Sun): leakage of theta toward the nominal design at this
+    rate [1/s]; 0 = off (CONTROL_SPEC's plain MIT)."""
+    adapt_dead_zone: float = 0.0
+    """Dead zone on the model-following error |y - ym| [rad for attitude, m for altitude]:
+    no adaptation while the error is within it; 0 = off."""
+    adapt_robust: bool = False
+    """Robust projection: refuse a step unless the closed loop is also stable with every
+    vertex plant of the uncertainty set (gain x robust_gain_range, lag x robust_lag_range),
+    not only with the design model."""
+    robust_gain_range: tuple[float, float] = (0.7, 1.45)
+    """Plant-gain factors of the vertex plants (1/I for inertia x[0.7, 1.3], 1/m for mass
+    x[0.8, 1.2]: the Monte-Carlo spread)."""
+    robust_lag_range: tuple[float, float] = (0.5, 2.0)
+    """Actuator-lag factors of the vertex plants (rotor lag x[0.5, 2]: the Monte-Carlo spread)."""
     fuzzy: Literal["rates", "off"] = "rates"
     """"rates": G_R, G_S, G_T scale the adaptation rates (CONTROL_SPEC §2); "off": plain MIT."""
     # Adaptive RST baseline (ref [20] as an indirect STR)
@@ -152,6 +202,14 @@ class ControlDesign:
             )
         if self.fuzzy not in ("rates", "off"):
             raise DesignError(f"fuzzy must be 'rates' or 'off', got {self.fuzzy!r}")
+        if not (math.isfinite(self.adapt_leak) and self.adapt_leak >= 0.0):
+            raise DesignError(f"adapt_leak must be >= 0, got {self.adapt_leak!r}")
+        if not (math.isfinite(self.adapt_dead_zone) and self.adapt_dead_zone >= 0.0):
+            raise DesignError(f"adapt_dead_zone must be >= 0, got {self.adapt_dead_zone!r}")
+        for nm in ("robust_gain_range", "robust_lag_range"):
+            lo, hi = getattr(self, nm)
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= 1.0 <= hi):
+                raise DesignError(f"{nm} must be (lo <= 1 <= hi), positive, got {(lo, hi)!r}")
         radius = self.radius
         if not (0.0 < radius <= 1.0):
             raise DesignError(f"stability_radius must be in (0, 1], got {radius!r}")
@@ -165,7 +223,10 @@ class ControlDesign:
             _finite_positive("tau_yaw_s", self.tau_yaw_s)
         taus = (self.tau_m_s, self.tau_m_s, self.tau_yaw, self.tau_m_s)
         chans = tuple(
-            design_channel(n, k, tau, self.ts_s, self.poles_rad_s, self.observer_rad_s, self.model)
+            design_channel(
+                n, k, tau, self.ts_s, self.poles_rad_s, self.observer_rad_s, self.model,
+                self.integral,
+            )  # fmt: skip
             for n, k, tau in zip(CHANNELS, gains, taus, strict=True)
         )
         for ch in chans:

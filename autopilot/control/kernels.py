@@ -20,40 +20,50 @@ from autopilot.control.fuzzy import lookup_gains
 from autopilot.control.polynomials import schur_stable
 
 # ---- F-Hybrid constants (per channel row) ----
+# The RST may carry the fixed factor Hr = q - 1 (integral action); then deg R = deg S = deg T
+# = 3 instead of 2, S has one more coefficient and the closed loop one more pole. ``n`` (FH_N)
+# is that degree; slots are sized for n = 3 and the unused ones stay 0.
+NTH = 8  # adapted-parameter slots: r0 r1 s0..s_n t0 t1 (7 used when n = 2)
+NSIG = 6  # sensitivity-filter history (deg A0 Am <= 6)
+NV = 9  # vertex plants of the robust stability projection
 FH_A = 0  # a1 a2 a3 of the design model
 FH_B = 3  # b0 b1 b2
-FH_D = 6  # d1..d5 of A0 Am (sensitivity-filter denominator of u and y)
-FH_M = 11  # m1..m4 of Am (sensitivity-filter denominator of uc)
-FH_A0 = 15  # a0c with A0 = q + a0c
-FH_THN = 16  # nominal (r0 r1 s0 s1 s2 t0 t1)
-FH_LO = 23  # projection box, lower
-FH_HI = 30  # projection box, upper
-FH_WRAP = 37  # 1.0: angle channel that wraps at +-pi (yaw)
-FH_FSC = 38  # fuzzy input scale: deg per rad (angles) or 1 per m (altitude)
-FH_RECENTRE = 39  # move the channel origin once |y - origin| exceeds this (inf = never)
-FH_W = 40  # per-coefficient metric of the MIT step (1 = plain; theta_nom^2 = relative)
-FH_NCP = 47
+FH_D = 6  # d1..d6 of A0 Am (sensitivity-filter denominator), deg n + 3
+FH_A0 = 12  # a01 a02 with A0 = q^(n-1) + a01 q^(n-2) + a02 (a02 = 0 when n = 2)
+FH_INT = 14  # 1.0: integral action (Hr = q - 1)
+FH_N = 15  # n (2 or 3)
+FH_THN = 16  # nominal theta (NTH)
+FH_LO = 24  # projection box, lower (NTH)
+FH_HI = 32  # projection box, upper (NTH)
+FH_W = 40  # per-coefficient metric of the MIT step (NTH; 1 = plain; theta_nom^2 = relative)
+FH_WRAP = 48  # 1.0: angle channel that wraps at +-pi (yaw)
+FH_FSC = 49  # fuzzy input scale: deg per rad (angles) or 1 per m (altitude)
+FH_RECENTRE = 50  # move the channel origin once |y - origin| exceeds this (inf = never)
+FH_LEAK = 51  # sigma-modification: leakage rate toward the nominal theta [1/s] (0 = off)
+FH_DZ = 52  # dead zone on |e| = |y - ym| [rad or m] (0 = off)
+FH_NV = 53  # number of vertex plants checked by the projection (0 = design model only)
+FH_VRAD = 54  # stability radius required of the vertex closed loops
+FH_VA = 55  # vertex plants: a1 a2 a3 b0 b1 b2 each (6 * NV)
+FH_NCP = FH_VA + 6 * NV
 
 # ---- F-Hybrid state (per channel row) ----
-FX_TH = 0  # (r0 r1 s0 s1 s2 t0 t1) in use
-FX_UH = 7  # u(k-1), u(k-2)
-FX_YH = 9  # y(k-1), y(k-2)   (unwrapped)
-FX_CH = 11  # uc(k-1), uc(k-2)
-FX_YMH = 13  # ym(k-1..k-3): reference model output
-FX_UMH = 16  # um(k-1..k-3): reference model input
-FX_ZU = 19  # z_u(k-1..k-5), z = x / (A0 Am) shifted so phi(k) needs no future input
-FX_ZY = 24  # z_y(k-1..k-5)
-FX_ZC = 29  # z_c(k-1..k-4), z = uc / Am shifted
-FX_G = 33  # G_R, G_S, G_T for this step (computed one step earlier: "delayed gains")
-FX_EPREV = 36  # previous fuzzy error (scaled units)
-FX_YPREV = 37  # previous unwrapped output
-FX_PHI = 38  # last sensitivity vector (7)
-FX_E = 45  # last MIT error y - ym
-FX_YM = 46  # last reference-model output
-FX_REJ = 47  # number of updates refused by the stability projection
-FX_U = 48  # last control output
-FX_ORG = 49  # channel origin: y, uc enter the loop as deviations from it (yaw, altitude)
-FX_NX = 50
+FX_TH = 0  # theta in use (NTH)
+FX_UH = 8  # u(k-1..k-3)
+FX_YH = 11  # y(k-1..k-3)   (unwrapped, in deviations from the origin)
+FX_CH = 14  # uc(k-1..k-3)
+FX_YMH = 17  # ym(k-1..k-3): reference model output
+FX_UMH = 20  # um(k-1..k-3): reference model input
+FX_SIG = 23  # sigma_i(k-1..k-6) per parameter i (NTH * NSIG): zero-state sensitivity filters
+FX_G = FX_SIG + NTH * NSIG  # G_R, G_S, G_T for this step (computed one step earlier)
+FX_EPREV = FX_G + 3  # previous fuzzy error (scaled units)
+FX_YPREV = FX_G + 4  # previous unwrapped output
+FX_PHI = FX_G + 5  # last sensitivity vector (NTH)
+FX_E = FX_PHI + NTH  # last MIT error y - ym
+FX_YM = FX_E + 1  # last reference-model output
+FX_REJ = FX_E + 2  # number of updates refused by the projection
+FX_U = FX_E + 3  # last control output
+FX_ORG = FX_E + 4  # channel origin: y, uc enter the loop as deviations from it (yaw, altitude)
+FX_NX = FX_E + 5
 
 G_NOMINAL = (2.0 / 3.0, 0.5, 0.5)
 """Supervisor output at e = de = 0 (interpretation A): the rates are scaled by G/G_NOMINAL."""
@@ -66,24 +76,37 @@ def _wrap_pi(a):  # pragma: no cover - compiled
 
 @numba.njit(cache=True)
 def _fh_shift(cp, x, c, delta):  # pragma: no cover - compiled
-    """Move channel c's origin by ``delta``: every level state drops by delta (filters by
-    delta times their DC gain), so the loop's future is exactly as before."""
+    """Move channel c's origin by ``delta``: every level state drops by delta (the sensitivity
+    filters driven by y or uc by delta times their DC gain, as if the new origin had always
+    been the level), so the control law's future is exactly as before (T(1) = S(1))."""
+    n = int(cp[c, FH_N])
     x[c, FX_ORG] += delta
-    for i in range(2):
+    for i in range(3):
         x[c, FX_YH + i] -= delta
         x[c, FX_CH + i] -= delta
-    for i in range(3):
         x[c, FX_YMH + i] -= delta
     d1 = 1.0
-    for i in range(5):
+    for i in range(n + 3):
         d1 += cp[c, FH_D + i]
-    m1 = 1.0
+    a01 = 1.0 + cp[c, FH_A0] + cp[c, FH_A0 + 1]
+    for j in range(n + 1):  # s_j: driven by y
+        for i in range(NSIG):
+            x[c, FX_SIG + NSIG * (2 + j) + i] -= delta / d1
+    for j in range(2):  # t0, t1: driven by -A0 uc
+        for i in range(NSIG):
+            x[c, FX_SIG + NSIG * (3 + n + j) + i] += delta * a01 / d1
+
+
+@numba.njit(cache=True)
+def _closed_loop(a1, a2, a3, b0, b1, b2, rt, sv, n, poly):  # pragma: no cover - compiled
+    """``A R + B S`` (monic, deg n + 3) into ``poly`` for R = rt (monic, deg n), S = sv."""
+    av = (1.0, a1, a2, a3)
+    bv = (0.0, b0, b1, b2)  # B padded to deg A
+    for i in range(n + 4):
+        poly[i] = 0.0
     for i in range(4):
-        m1 += cp[c, FH_M + i]
-    for i in range(5):
-        x[c, FX_ZY + i] -= delta / d1
-    for i in range(4):
-        x[c, FX_ZC + i] -= delta / m1
+        for j in range(n + 1):
+            poly[i + j] += av[i] * rt[j] + bv[i] * sv[j]
 
 
 @numba.njit(cache=True)
@@ -93,23 +116,36 @@ def fhybrid_step(
     """One F-Hybrid sample for every channel (RST + normalised MIT + fuzzy-scaled rates).
 
     ``y`` and ``uc`` are the measured outputs and references (rad or m); ``u_out`` receives the
-    channel inputs (N m or N). Returns False (and changes nothing) if an input is not finite.
+    channel inputs (N m or N). ``g0 = 0`` is the fixed RST (nothing adapts). Returns False (and
+    changes nothing) if an input is not finite.
     """
-    n = cp.shape[0]
-    for c in range(n):
+    nc = cp.shape[0]
+    for c in range(nc):
         if not (math.isfinite(y[c]) and math.isfinite(uc[c])):
             return False
     g = np.empty(3)
-    cand = np.empty(7)
-    poly = np.empty(6)
-    for c in range(n):
+    cand = np.empty(NTH)
+    poly = np.empty(7)
+    rt = np.empty(4)
+    rtn = np.empty(4)
+    sv = np.empty(4)
+    tv = np.empty(4)
+    yv4 = np.empty(4)  # y(k..k-3)
+    uc4 = np.empty(4)  # uc(k..k-3)
+    w = np.empty(NTH)
+    for c in range(nc):
+        n = int(cp[c, FH_N])
+        nd = n + 3
+        integ = cp[c, FH_INT] > 0.5
+        it0 = 3 + n  # index of t0 (t1 follows)
         a1 = cp[c, FH_A]
         a2 = cp[c, FH_A + 1]
         a3 = cp[c, FH_A + 2]
         b0 = cp[c, FH_B]
         b1 = cp[c, FH_B + 1]
         b2 = cp[c, FH_B + 2]
-        a0c = cp[c, FH_A0]
+        a01 = cp[c, FH_A0]
+        a02 = cp[c, FH_A0 + 1]
         # Yaw: keep y continuous across +-pi and put the reference the short way round.
         if cp[c, FH_WRAP] > 0.5:
             ya = x[c, FX_YPREV] + _wrap_pi(y[c] - x[c, FX_YPREV])
@@ -124,6 +160,11 @@ def fhybrid_step(
             _fh_shift(cp, x, c, ya - x[c, FX_ORG])
         yv = ya - x[c, FX_ORG]
         ucv = uca - x[c, FX_ORG]
+        yv4[0] = yv
+        uc4[0] = ucv
+        for i in range(3):
+            yv4[i + 1] = x[c, FX_YH + i]
+            uc4[i + 1] = x[c, FX_CH + i]
 
         # Reference model: design plant under the nominal RST, same initial condition.
         ym = (
@@ -134,59 +175,33 @@ def fhybrid_step(
             + b1 * x[c, FX_UMH + 1]
             + b2 * x[c, FX_UMH + 2]
         )
-        tn0 = cp[c, FH_THN + 5]
-        tn1 = cp[c, FH_THN + 6]
-        um = (
-            -cp[c, FH_THN] * x[c, FX_UMH]
-            - cp[c, FH_THN + 1] * x[c, FX_UMH + 1]
-            + tn0 * ucv
-            + (tn0 * a0c + tn1) * x[c, FX_CH]
-            + tn1 * a0c * x[c, FX_CH + 1]
-            - cp[c, FH_THN + 2] * ym
-            - cp[c, FH_THN + 3] * x[c, FX_YMH]
-            - cp[c, FH_THN + 4] * x[c, FX_YMH + 1]
-        )
+        _rst_polys(cp[c, FH_THN : FH_THN + NTH], n, integ, a01, a02, rtn, sv, tv)
+        um = 0.0
+        for i in range(1, n + 1):
+            um -= rtn[i] * x[c, FX_UMH + i - 1]
+        for j in range(n + 1):
+            um += tv[j] * uc4[j]
+        um -= sv[0] * ym
+        for j in range(1, n + 1):
+            um -= sv[j] * x[c, FX_YMH + j - 1]
         e = yv - ym
 
-        # Sensitivity filters (strictly proper: z(k) needs inputs up to k-1 only).
-        zu0 = x[c, FX_UH]
-        zy0 = x[c, FX_YH]
-        for i in range(5):
-            zu0 -= cp[c, FH_D + i] * x[c, FX_ZU + i]
-            zy0 -= cp[c, FH_D + i] * x[c, FX_ZY + i]
-        zc0 = x[c, FX_CH]
-        for i in range(4):
-            zc0 -= cp[c, FH_M + i] * x[c, FX_ZC + i]
-        zu1 = x[c, FX_ZU]
-        zu2 = x[c, FX_ZU + 1]
-        zu3 = x[c, FX_ZU + 2]
-        zu4 = x[c, FX_ZU + 3]
-        zy1 = x[c, FX_ZY]
-        zy2 = x[c, FX_ZY + 1]
-        zy3 = x[c, FX_ZY + 2]
-        zy4 = x[c, FX_ZY + 3]
-        zc1 = x[c, FX_ZC]
-        zc2 = x[c, FX_ZC + 1]
-        zc3 = x[c, FX_ZC + 2]
-        p0 = -(b0 * zu1 + b1 * zu2 + b2 * zu3)  # -B q / (A0 Am) u
-        p1 = -(b0 * zu2 + b1 * zu3 + b2 * zu4)  # -B / (A0 Am) u
-        p2 = -(b0 * zy0 + b1 * zy1 + b2 * zy2)  # -B q^2 / (A0 Am) y
-        p3 = -(b0 * zy1 + b1 * zy2 + b2 * zy3)  # -B q / (A0 Am) y
-        p4 = -(b0 * zy2 + b1 * zy3 + b2 * zy4)  # -B / (A0 Am) y
-        p5 = b0 * zc0 + b1 * zc1 + b2 * zc2  # B q / Am uc
-        p6 = b0 * zc1 + b1 * zc2 + b2 * zc3  # B / Am uc
-        x[c, FX_PHI] = p0
-        x[c, FX_PHI + 1] = p1
-        x[c, FX_PHI + 2] = p2
-        x[c, FX_PHI + 3] = p3
-        x[c, FX_PHI + 4] = p4
-        x[c, FX_PHI + 5] = p5
-        x[c, FX_PHI + 6] = p6
+        # Sensitivities d y(k) / d theta_i of the design closed loop, exact for any initial
+        # state: sigma_i = w_i / (A0 Am) from zero state, with w_i the signal theta_i
+        # multiplies in the law (from the held pre-start histories on), and
+        # phi_i(k) = -B q^-1 sigma_i = -(b0 sigma_i(k-1) + b1 sigma_i(k-2) + b2 sigma_i(k-3)).
+        npar = 5 + n
         nrm = alpha_n
-        for i in range(7):
-            nrm += cp[c, FH_W + i] * x[c, FX_PHI + i] * x[c, FX_PHI + i]
+        for i in range(npar):
+            o = FX_SIG + NSIG * i
+            ph = -(b0 * x[c, o] + b1 * x[c, o + 1] + b2 * x[c, o + 2])
+            x[c, FX_PHI + i] = ph
+            nrm += cp[c, FH_W + i] * ph * ph
+        for i in range(npar, NTH):
+            x[c, FX_PHI + i] = 0.0
 
-        # MIT step with fuzzy-scaled rates, then projection (box + stability).
+        # MIT step with fuzzy-scaled rates (+ leakage toward nominal, dead zone), then the
+        # projection (box, S(1) band, stability of the design and vertex closed loops).
         if fuzzy_on:
             gr = g0 * x[c, FX_G] / G_NOMINAL[0]
             gs = g0 * x[c, FX_G + 1] / G_NOMINAL[1]
@@ -195,72 +210,105 @@ def fhybrid_step(
             gr = g0
             gs = g0
             gt = g0
-        k = ts * e / nrm
-        for i in range(7):
-            gam = gr if i < 2 else (gs if i < 5 else gt)
-            v = x[c, FX_TH + i] - k * gam * cp[c, FH_W + i] * x[c, FX_PHI + i]
-            lo = cp[c, FH_LO + i]
-            hi = cp[c, FH_HI + i]
-            cand[i] = lo if v < lo else (hi if v > hi else v)
-        # Unit DC gain by construction. Every channel's plant is a double integrator
-        # (A(1) = 0), so the closed loop's steady gain is T(1)/S(1). Independent MIT steps on
-        # s0..s2 and t0 break T(1) = S(1), and S(1) is a small difference of large
-        # coefficients that the per-coefficient box does not bound: in flight it drifted to
-        # 2.5x nominal, a steady gain of 0.4, and setpoint steps crept in over seconds. So t0
-        # is derived: (t0 + t1) A0(1) = S(1), with t1 still adapted by its MIT gradient; a
-        # step that would take the derived t0 out of its box is refused like an unstable one.
-        # (in deviations from the nominal design, which has T(1) = S(1), so that a step that
-        # moves nothing leaves t0 exactly nominal)
-        d_s1 = (
-            (cand[2] - cp[c, FH_THN + 2])
-            + (cand[3] - cp[c, FH_THN + 3])
-            + (cand[4] - cp[c, FH_THN + 4])
-        )
-        cand[5] = cp[c, FH_THN + 5] + d_s1 / (1.0 + a0c) - (cand[6] - cp[c, FH_THN + 6])
-        r0 = cand[0]
-        r1 = cand[1]
-        s0 = cand[2]
-        s1 = cand[3]
-        s2 = cand[4]
-        # A R + B S with the design A, B (deg 5, monic)
-        poly[0] = 1.0
-        poly[1] = a1 + r0 + b0 * s0
-        poly[2] = a2 + a1 * r0 + r1 + b0 * s1 + b1 * s0
-        poly[3] = a3 + a2 * r0 + a1 * r1 + b0 * s2 + b1 * s1 + b2 * s0
-        poly[4] = a3 * r0 + a2 * r1 + b1 * s2 + b2 * s1
-        poly[5] = a3 * r1 + b2 * s2
-        # The per-coefficient box leaves S(1) free (see above), so bound it too, with the
-        # same relative band as the box: the loop's low-frequency gain stays near its design.
-        s1n = cp[c, FH_THN + 2] + cp[c, FH_THN + 3] + cp[c, FH_THN + 4]
-        s1c = s0 + s1 + s2
-        band = (cp[c, FH_HI + 2] - cp[c, FH_THN + 2]) / abs(cp[c, FH_THN + 2])
-        t0c = cand[5]
-        if abs(s1c - s1n) > band * abs(s1n) or t0c < cp[c, FH_LO + 5] or t0c > cp[c, FH_HI + 5]:
-            x[c, FX_REJ] += 1.0
-        elif schur_stable(poly, radius):
-            for i in range(7):
-                x[c, FX_TH + i] = cand[i]
-        else:
-            x[c, FX_REJ] += 1.0
+        if g0 > 0.0:
+            ee = e
+            dz = cp[c, FH_DZ]
+            if dz > 0.0:
+                # dead zone: no gradient while the model-following error is within the
+                # noise (continuous at the edge)
+                ee = 0.0 if abs(e) <= dz else (e - dz if e > 0.0 else e + dz)
+            k = ts * ee / nrm
+            leak = ts * cp[c, FH_LEAK]
+            for i in range(npar):
+                gam = gr if i < 2 else (gs if i < it0 else gt)
+                v = x[c, FX_TH + i] - k * gam * cp[c, FH_W + i] * x[c, FX_PHI + i]
+                if leak > 0.0:
+                    v -= leak * (x[c, FX_TH + i] - cp[c, FH_THN + i])
+                lo = cp[c, FH_LO + i]
+                hi = cp[c, FH_HI + i]
+                cand[i] = lo if v < lo else (hi if v > hi else v)
+            # Unit DC gain by construction. Every channel's plant is a double integrator
+            # (A(1) = 0), so the closed loop's steady gain is T(1)/S(1). Independent MIT steps
+            # on S and t0 break T(1) = S(1), and S(1) is a small difference of large
+            # coefficients that the per-coefficient box does not bound: in flight it drifted to
+            # 2.5x nominal, a steady gain of 0.4, and setpoint steps crept in over seconds. So
+            # t0 is derived: (t0 + t1) A0(1) = S(1), with t1 still adapted by its MIT gradient;
+            # a step that would take the derived t0 out of its box is refused.
+            d_s1 = 0.0
+            s1n = 0.0
+            s1c = 0.0
+            for j in range(n + 1):
+                d_s1 += cand[2 + j] - cp[c, FH_THN + 2 + j]
+                s1n += cp[c, FH_THN + 2 + j]
+                s1c += cand[2 + j]
+            cand[it0] = (
+                cp[c, FH_THN + it0]
+                + d_s1 / (1.0 + a01 + a02)
+                - (cand[it0 + 1] - cp[c, FH_THN + it0 + 1])
+            )
+            # The per-coefficient box leaves S(1) free (see above), so bound it too, with the
+            # same relative band as the box: the loop's low-frequency gain stays near design.
+            band = (cp[c, FH_HI + 2] - cp[c, FH_THN + 2]) / abs(cp[c, FH_THN + 2])
+            t0c = cand[it0]
+            ok = not (
+                abs(s1c - s1n) > band * abs(s1n)
+                or t0c < cp[c, FH_LO + it0]
+                or t0c > cp[c, FH_HI + it0]
+            )
+            if ok:
+                _rst_polys(cand, n, integ, a01, a02, rt, sv, tv)
+                _closed_loop(a1, a2, a3, b0, b1, b2, rt, sv, n, poly)
+                ok = schur_stable(poly[: n + 4], radius)
+                # Robust projection: the closed loop with every vertex plant of the stated
+                # uncertainty set must stay stable too, not only with the design model.
+                vrad = cp[c, FH_VRAD]
+                for v_ in range(int(cp[c, FH_NV])):
+                    if not ok:
+                        break
+                    o = FH_VA + 6 * v_
+                    _closed_loop(
+                        cp[c, o], cp[c, o + 1], cp[c, o + 2], cp[c, o + 3], cp[c, o + 4],
+                        cp[c, o + 5], rt, sv, n, poly,
+                    )  # fmt: skip
+                    ok = schur_stable(poly[: n + 4], vrad)
+            if ok:
+                for i in range(npar):
+                    x[c, FX_TH + i] = cand[i]
+            else:
+                x[c, FX_REJ] += 1.0
 
-        # RST law: R u = T uc - S y, T = (t0 q + t1) A0
-        r0 = x[c, FX_TH]
-        r1 = x[c, FX_TH + 1]
-        s0 = x[c, FX_TH + 2]
-        s1 = x[c, FX_TH + 3]
-        s2 = x[c, FX_TH + 4]
-        t0 = x[c, FX_TH + 5]
-        t1 = x[c, FX_TH + 6]
-        u = (
-            -r0 * x[c, FX_UH]
-            - r1 * x[c, FX_UH + 1]
-            + t0 * ucv
-            + (t0 * a0c + t1) * x[c, FX_CH]
-            + t1 * a0c * x[c, FX_CH + 1]
-            - s0 * yv
-            - s1 * x[c, FX_YH]
-            - s2 * x[c, FX_YH + 1]
-        )
+        # RST law: R u = T uc - S y, R = Hr R', T = (t0 q + t1) A0 (deg R = deg S = deg T = n)
+        _rst_polys(x[c, FX_TH : FX_TH + NTH], n, integ, a01, a02, rt, sv, tv)
+        u = 0.0
+        for i in range(1, n + 1):
+            u -= rt[i] * x[c, FX_UH + i - 1]
+        for j in range(n + 1):
+            u += tv[j] * uc4[j]
+        for j in range(n + 1):
+            u -= sv[j] * yv4[j]
+
+        # Sensitivity filters: drive of each parameter at k (known before u(k) is fed back).
+        uh1 = x[c, FX_UH]
+        uh2 = x[c, FX_UH + 1]
+        uh3 = x[c, FX_UH + 2]
+        if integ:
+            w[0] = uh1 - uh2  # Hr q^-1 u
+            w[1] = uh2 - uh3
+        else:
+            w[0] = uh1
+            w[1] = uh2
+        for j in range(n + 1):
+            w[2 + j] = yv4[j]
+        w[it0] = -(uc4[0] + a01 * uc4[1] + a02 * uc4[2])  # -A0 uc
+        w[it0 + 1] = -(uc4[1] + a01 * uc4[2] + a02 * uc4[3])
+        for i in range(npar):
+            o = FX_SIG + NSIG * i
+            sig = w[i]
+            for j in range(nd):
+                sig -= cp[c, FH_D + j] * x[c, o + j]
+            for j in range(NSIG - 1, 0, -1):
+                x[c, o + j] = x[c, o + j - 1]
+            x[c, o] = sig
 
         # Fuzzy supervisor for the next step: e = uc - y and its backward difference.
         ef = (ucv - yv) * cp[c, FH_FSC]
@@ -272,25 +320,16 @@ def fhybrid_step(
         x[c, FX_G + 2] = g[2]
 
         # Shift histories (newest first).
-        for i in range(4, 0, -1):
-            x[c, FX_ZU + i] = x[c, FX_ZU + i - 1]
-            x[c, FX_ZY + i] = x[c, FX_ZY + i - 1]
-        x[c, FX_ZU] = zu0
-        x[c, FX_ZY] = zy0
-        for i in range(3, 0, -1):
-            x[c, FX_ZC + i] = x[c, FX_ZC + i - 1]
-        x[c, FX_ZC] = zc0
-        x[c, FX_YMH + 2] = x[c, FX_YMH + 1]
-        x[c, FX_YMH + 1] = x[c, FX_YMH]
+        for i in range(2, 0, -1):
+            x[c, FX_YMH + i] = x[c, FX_YMH + i - 1]
+            x[c, FX_UMH + i] = x[c, FX_UMH + i - 1]
+            x[c, FX_UH + i] = x[c, FX_UH + i - 1]
+            x[c, FX_YH + i] = x[c, FX_YH + i - 1]
+            x[c, FX_CH + i] = x[c, FX_CH + i - 1]
         x[c, FX_YMH] = ym
-        x[c, FX_UMH + 2] = x[c, FX_UMH + 1]
-        x[c, FX_UMH + 1] = x[c, FX_UMH]
         x[c, FX_UMH] = um
-        x[c, FX_UH + 1] = x[c, FX_UH]
         x[c, FX_UH] = u
-        x[c, FX_YH + 1] = x[c, FX_YH]
         x[c, FX_YH] = yv
-        x[c, FX_CH + 1] = x[c, FX_CH]
         x[c, FX_CH] = ucv
         x[c, FX_YPREV] = ya
         x[c, FX_E] = e
@@ -298,6 +337,33 @@ def fhybrid_step(
         x[c, FX_U] = u
         u_out[c] = u
     return True
+
+
+@numba.njit(cache=True)
+def _rst_polys(th, n, integ, a01, a02, rt, sv, tv):  # pragma: no cover - compiled
+    """R = Hr R' (monic, deg n), S (deg n) and T = (t0 q + t1) A0 (deg n) from theta."""
+    r0 = th[0]
+    r1 = th[1]
+    rt[0] = 1.0
+    if integ:  # (q - 1)(q^2 + r0 q + r1)
+        rt[1] = r0 - 1.0
+        rt[2] = r1 - r0
+        rt[3] = -r1
+    else:
+        rt[1] = r0
+        rt[2] = r1
+        rt[3] = 0.0
+    for j in range(4):
+        sv[j] = th[2 + j] if j <= n else 0.0
+    t0 = th[3 + n]
+    t1 = th[4 + n]
+    # (t0 q + t1)(q^(n-1) + a01 q^(n-2) + a02), a02 = 0 when n = 2
+    tv[0] = t0
+    tv[1] = t0 * a01 + t1
+    tv[2] = t0 * a02 + t1 * a01
+    tv[3] = t1 * a02
+    if n == 2:
+        tv[3] = 0.0
 
 
 # ---- adaptive RST baseline: constants ----

@@ -119,6 +119,52 @@ def solve_diophantine(
     return np.array([1.0, x[0], x[1]]), x[2:].copy()
 
 
+def solve_diophantine_fixed(
+    A: np.ndarray, B: np.ndarray, Ac: np.ndarray, Hr: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Solve ``A Hr R' + B S = Ac`` with a fixed factor ``Hr`` of the input polynomial.
+
+    ``R'`` is monic of degree 2 (its two free coefficients are the adapted ``r0, r1``), ``S``
+    has degree ``2 + deg Hr`` and ``Ac`` degree ``5 + deg Hr``. With ``Hr = q - 1`` the
+    controller has a pole at z = 1: integral action (Landau's fixed part; Landau writes the
+    input polynomial S, here it is R). Returns ``(R = Hr R', S, R')``. ``Hr = [1]`` is the
+    plain design (:func:`solve_diophantine`).
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    Ac = np.asarray(Ac, dtype=float)
+    Hr = np.asarray(Hr, dtype=float)
+    if Hr.shape == (1,):
+        R, S = solve_diophantine(A, B, Ac)
+        return R, S, R
+    h = Hr.shape[0] - 1
+    if Hr[0] != 1.0 or A.shape != (4,) or B.shape != (3,) or Ac.shape != (6 + h,):
+        raise DesignError(f"need monic Hr, deg A = 3, deg B <= 2, deg Ac = {5 + h}")
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B)) and np.all(np.isfinite(Ac))):
+        raise DesignError("Diophantine inputs must be finite")
+    Ap = np.polymul(A, Hr)  # deg 3 + h
+    ns = 3 + h  # coefficients of S
+    nu = 2 + ns  # unknowns r0, r1, s0..s_{2+h}
+    # column j of M: the coefficients (powers below the leading one) that unknown j adds
+    M = np.zeros((nu, nu))
+    for j in range(2):  # r_j multiplies q^(1-j) in R'
+        col = np.zeros(6 + h)
+        col[1 + j : 1 + j + Ap.shape[0]] = Ap
+        M[:, j] = col[1:]
+    for j in range(ns):  # s_j multiplies q^(ns-1-j) in S
+        col = np.zeros(6 + h)
+        col[6 + h - B.shape[0] - (ns - 1 - j) : 6 + h - (ns - 1 - j)] = B
+        M[:, 2 + j] = col[1:]
+    cond = np.linalg.cond(M)
+    if not cond < COND_LIMIT:
+        raise DesignError(f"Sylvester matrix ill-conditioned (cond = {cond:.3g} > {COND_LIMIT:g})")
+    lead = np.zeros(6 + h)
+    lead[: Ap.shape[0]] = Ap  # A Hr q^2 (R' = q^2 + ...)
+    x = np.linalg.solve(M, Ac[1:] - lead[1:])
+    Rp = np.array([1.0, x[0], x[1]])
+    return np.polymul(Hr, Rp), x[2:].copy(), Rp
+
+
 def closed_loop_poles(A: np.ndarray, B: np.ndarray, R: np.ndarray, S: np.ndarray) -> np.ndarray:
     """Roots of ``A R + B S`` (design-time only; the loop uses :func:`schur_stable`)."""
     return np.roots(np.polyadd(np.polymul(A, R), np.polymul(B, S)))

@@ -64,3 +64,40 @@ def rst_closed_loop(A, B, theta, a0c, y0, uc, n):
         ch = [uc[k], ch[0]]
         ys[k] = y
     return ys
+
+
+def rst_loop_poly(A, B, R, S, T, y0, uc0, uc, n):
+    """Closed loop of the plant ``A y = B u`` and the law ``R u = T uc - S y`` (any monic R with
+    deg R = deg S = deg T), started at rest: y held at y0, u at 0, uc at uc0 before k = 0.
+
+    Written from the difference equations alone (no filters, no kernel); returns y(0..n-1).
+    """
+    A, B, R, S, T = (np.asarray(p, float) for p in (A, B, R, S, T))
+    nr = R.shape[0] - 1
+    assert S.shape[0] == T.shape[0] == nr + 1
+    pad = nr + 4
+    ys = [float(y0)] * pad
+    us = [0.0] * pad
+    cs = [float(uc0)] * pad
+    out = np.empty(n)
+    for k in range(n):
+        # plant: y(k) = -a1 y(k-1) - a2 y(k-2) - a3 y(k-3) + b0 u(k-1) + b1 u(k-2) + b2 u(k-3)
+        y = -sum(A[i] * ys[-i] for i in range(1, 4)) + sum(B[i] * us[-1 - i] for i in range(3))
+        ys.append(y)
+        cs.append(float(uc[k]))
+        u = -sum(R[i] * us[-i] for i in range(1, nr + 1))
+        u += sum(T[j] * cs[-1 - j] for j in range(nr + 1))
+        u -= sum(S[j] * ys[-1 - j] for j in range(nr + 1))
+        us.append(u)
+        out[k] = y
+    return out
+
+
+def theta_polys(theta, A0, integral):
+    """(R, S, T) of ``theta = (r0, r1, s0..s_n, t0, t1)``: R = Hr (q^2 + r0 q + r1)."""
+    theta = np.asarray(theta, float)
+    Rp = np.array([1.0, theta[0], theta[1]])
+    R = np.polymul([1.0, -1.0], Rp) if integral else Rp
+    S = theta[2:-2]
+    T = np.polymul(theta[-2:], A0)
+    return R, S, T

@@ -10,7 +10,7 @@ import pytest
 from autopilot.control import ControlDesign, make_controller
 from autopilot.control.polynomials import schur_stable, zoh_axis_model
 
-from .plants import LinearPlant, rst_closed_loop
+from .plants import LinearPlant, rst_closed_loop, rst_loop_poly, theta_polys
 
 PAPER_I = (0.3105, 0.2112, 0.2215)
 
@@ -54,33 +54,61 @@ def test_perfect_model_gives_the_designed_response(name, ts):
         assert max(abs(v) for k, v in ctrl.internals().items() if k.endswith("e_mit")) < 1e-12
 
 
-def test_mit_sensitivities_match_finite_differences():
-    d = design(0.01)
+CASES = {
+    # the paper's own scenario: regulation to 0 from a tilted start (audit item 1: the filters
+    # used to start at a "y held at y0 forever" equilibrium, off by up to 155 % at k < 8)
+    "regulation": (math.radians(2.5), 0.0, lambda k: 0.0),
+    "tracking": (0.0, 0.0, lambda k: 0.05 if k >= 5 else 0.0),
+    # held at a non-zero level (reference = attitude), then a step: both pre-histories non-zero
+    "held_then_step": (math.radians(3.0), math.radians(3.0), lambda k: 0.1 if k >= 4 else 0.0524),
+}
+
+
+@pytest.mark.parametrize("integral", [False, True])
+@pytest.mark.parametrize("ts", [0.2, 0.01])
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_mit_sensitivities_match_finite_differences(case, ts, integral):
+    """phi(k) = d y(k) / d theta_i of the design closed loop, for every parameter, every k,
+    against central differences of an independent closed-loop simulation."""
+    d = design(ts, integral=integral)
     ch = d.channels[0]
-    n = 150
-    uc = np.where(np.arange(n) >= 5, 0.05, 0.0)  # a reference step excites r, s and t
+    y0, uc0, ref = CASES[case]
+    n = 40 if ts == 0.2 else 150
+    uc = np.array([ref(k) for k in range(n)])
     ctrl = make_controller("fhybrid", d)
-    ctrl.reset(np.zeros(4))
-    plant = nominal_plant(d, np.zeros(4))
-    phis = np.empty((n, 7))
+    ctrl.freeze(True)  # theta stays nominal: phi is the derivative at the nominal design
+    ctrl.reset(np.array([y0, 0, 0, 0]), uc0=np.array([uc0, 0, 0, 0]))
+    plant = nominal_plant(d, np.array([y0, 0, 0, 0]))
+    base = ch.theta
+    assert base.shape == ((8,) if integral else (7,))
+    phis = np.empty((n, base.shape[0]))
+    ys = np.empty(n)
     for k in range(n):
         y = plant.output()
-        ucv = np.array([uc[k], 0, 0, 0])
-        u = ctrl.step(y, ucv).copy()
+        u = ctrl.step(y, np.array([uc[k], 0, 0, 0])).copy()
         phis[k] = ctrl.sensitivities()[0]
+        ys[k] = y[0]
         plant.push(y, u)
-    base = ch.theta
-    for i in range(7):
-        h = 1e-6 * max(abs(base[i]), 1.0)
+    # the independent loop reproduces the kernel's trajectory at the nominal theta
+    R, S, T = theta_polys(base, ch.A0, integral)
+    np.testing.assert_allclose(
+        rst_loop_poly(ch.A, ch.B, R, S, T, y0, uc0, uc, n), ys, atol=1e-12, rtol=1e-9
+    )
+    for i in range(base.shape[0]):
+        # small h: at 100 Hz with integral action S ~ 1e3 and the loop is curved enough that
+        # h = 1e-6 |theta| already costs 2e-5 of truncation error (it shrinks as h^2)
+        h = 1e-7 * max(abs(base[i]), 1.0)
         tp, tm = base.copy(), base.copy()
         tp[i] += h
         tm[i] -= h
-        yp = rst_closed_loop(ch.A, ch.B, tp, ch.A0[1], 0.0, uc, n)
-        ym = rst_closed_loop(ch.A, ch.B, tm, ch.A0[1], 0.0, uc, n)
-        fd = (yp - ym) / (2 * h)
+        yp = rst_loop_poly(ch.A, ch.B, *theta_polys(tp, ch.A0, integral), y0, uc0, uc, n)
+        ymm = rst_loop_poly(ch.A, ch.B, *theta_polys(tm, ch.A0, integral), y0, uc0, uc, n)
+        fd = (yp - ymm) / (2 * h)
         scale = np.abs(fd).max()
-        assert scale > 0
-        np.testing.assert_allclose(phis[:, i], fd, atol=1e-5 * scale)
+        if scale == 0.0:  # t0, t1 when the reference never moves
+            assert np.abs(phis[:, i]).max() == 0.0
+            continue
+        np.testing.assert_allclose(phis[:, i], fd, atol=1e-5 * scale, err_msg=f"param {i}")
 
 
 def mismatched_plant(d, factor, tau, y0):
