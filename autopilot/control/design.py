@@ -58,8 +58,7 @@ class ChannelDesign:
         """The free, monic part ``R' = q^2 + r0 q + r1`` of ``R = Hr R'``."""
         if not self.integral:
             return self.R
-        q, r = np.polydiv(self.R, self.Hr)
-        return q
+        return np.polydiv(self.R, self.Hr)[0]
 
     @property
     def Ac(self) -> np.ndarray:
@@ -224,9 +223,15 @@ class ControlDesign:
         taus = (self.tau_m_s, self.tau_m_s, self.tau_yaw, self.tau_m_s)
         chans = tuple(
             design_channel(
-                n, k, tau, self.ts_s, self.poles_rad_s, self.observer_rad_s, self.model,
+                n,
+                k,
+                tau,
+                self.ts_s,
+                self.poles_rad_s,
+                self.observer_rad_s,
+                self.model,
                 self.integral,
-            )  # fmt: skip
+            )
             for n, k, tau in zip(CHANNELS, gains, taus, strict=True)
         )
         for ch in chans:
