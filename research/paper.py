@@ -35,8 +35,12 @@ from autopilot.control import ControlDesign, FlightControl, Geometry, Measuremen
 
 RECORD_DT_S = 0.005
 """Dense recording step [s] (a multiple of every preset's physics step)."""
-CONTROLLERS = ("fhybrid", "arst")
-LABELS = {"fhybrid": "F-Hybrid", "arst": "adaptive RST"}
+CONTROLLERS = ("fhybrid", "arst", "rst", "pid")
+"""Every controller, all designed on the same nominal model and poles (docs/CONTROL.md)."""
+LABELS = {"fhybrid": "F-Hybrid", "arst": "adaptive RST", "rst": "fixed RST", "pid": "cascaded PID"}
+INTEGRAL_CAPABLE = ("fhybrid", "rst")
+"""Controllers whose design takes ``integral=True`` (the fixed part q - 1 in R); the PID has
+its own integrator, the adaptive RST re-solves the plain Diophantine."""
 SIGNALS = ("phi", "theta", "psi", "h", "U")
 UNITS = {"phi": "deg", "theta": "deg", "psi": "deg", "h": "m", "U": "m/s"}
 REFERENCE_PHYSICS = {"integrator": "rk4", "physics_dt_s": 1e-4}
@@ -133,6 +137,13 @@ SCENARIOS: dict[str, Callable[[], Scenario]] = {
         overrides=_robust_overrides(),
         disturbance=(2.5, (0.02, 0.02, 0.02)),
     ),
+    "robust30": lambda: Scenario(
+        "robust30",
+        "the robust scenario run for 30 s: does the adapted loop stay bounded, the error shrink?",
+        duration_s=30.0,
+        overrides=_robust_overrides(),
+        disturbance=(2.5, (0.02, 0.02, 0.02)),
+    ),
     "tracking": lambda: Scenario(
         "tracking",
         "paper vehicle at Ts 0.2 s, level start, 5 deg roll step at 1 s (exercises T)",
@@ -141,6 +152,10 @@ SCENARIOS: dict[str, Callable[[], Scenario]] = {
         roll_step=(1.0, 5.0),
     ),
 }
+
+
+DEFAULT_SCENARIOS = tuple(n for n in SCENARIOS if n != "robust30")
+"""What ``trirotor-paper`` runs without ``--scenario`` (robust30 is six times the robust run)."""
 
 
 @dataclass
@@ -157,6 +172,9 @@ class Run:
     internals: dict[str, np.ndarray]
     saturated_pct: float
     wall_s: float
+    design: ControlDesign | None = None
+    plant: object | None = None
+    """The simulated vehicle's SimParams (for the true linearised plant of the margins)."""
 
 
 def _rotation(q) -> np.ndarray:
@@ -316,6 +334,8 @@ def simulate(sc: Scenario, controller: str, progress: Callable[[float], None] | 
         internals,
         100.0 * float(np.mean(carr[:, 5])),
         time.perf_counter() - t_wall,
+        design,
+        plant,
     )
 
 
@@ -469,6 +489,8 @@ def _unit(c: str) -> str:
 STYLE = {
     "fhybrid": {"color": "#1f5fbf", "lw": 1.6},
     "arst": {"color": "#d2552a", "lw": 1.3, "ls": "--"},
+    "rst": {"color": "#2a9d4b", "lw": 1.2, "ls": "-."},
+    "pid": {"color": "#7a4fb0", "lw": 1.2, "ls": ":"},
 }
 
 
@@ -553,7 +575,7 @@ def write_figures(runs: dict[str, Run], outdir: Path) -> list[Path]:
     paths = []
     for fname, panels, title, ctl in specs:
         p = outdir / fname
-        _figure(runs, panels, pre + title + " (F-Hybrid vs adaptive RST)", p, control=ctl)
+        _figure(runs, panels, pre + title, p, control=ctl)
         paths.append(p)
     paths.append(_internals_figure(runs, outdir / "fig_internals.png"))
     return paths
@@ -746,32 +768,238 @@ class _Progress:
         self.stream.flush()
 
 
+AXES = ("phi", "theta", "psi")
+
+
+def _loop_polys(run: Run, c: int, which: str):
+    """(R, S) of axis ``c`` for an RST-type run: the nominal design, or the controller in use
+    at the end of the run (F-Hybrid's adapted theta, the ARST's last re-solve)."""
+    ch = run.design.channels[c]
+    if which == "nominal" or run.controller == "rst":
+        return ch.R, ch.S
+    ax = AXES[c]
+    it = run.internals
+    if run.controller == "fhybrid":
+        th = [float(it[f"{ax}.{nm}"][-1]) for nm in ch.theta_names]
+        Rp = np.array([1.0, th[0], th[1]])
+        return np.polymul(ch.Hr, Rp), np.array(th[2:-2])
+    # arst
+    R = np.array([1.0, float(it[f"{ax}.r0"][-1]), float(it[f"{ax}.r1"][-1])])
+    S = np.array([float(it[f"{ax}.{k}"][-1]) for k in ("s0", "s1", "s2")])
+    return R, S
+
+
+def true_axis_plants(run: Run):
+    """Per attitude axis: (gain K, actuator lag) of the simulated vehicle, linearised at hover."""
+    p = run.plant
+    taus = (p.motor_time_constant_s, p.motor_time_constant_s, p.servo_tau_s)
+    return [(1.0 / float(p.inertia_kg_m2[c]), float(taus[c])) for c in range(3)]
+
+
+def run_margins(run: Run) -> list[dict]:
+    """Margins per attitude axis: the nominal controller and the one in use at the end of the
+    run, each against the design model and against the true linearised plant."""
+    from autopilot.control.pid import PIDController
+    from autopilot.control.polynomials import zoh_axis_model
+    from research.margins import pid_margins, rst_margins
+
+    d = run.design
+    ts = d.ts_s
+    true = true_axis_plants(run)
+    recs = []
+    for c, ax in enumerate(AXES):
+        ch = d.channels[c]
+        tau_design = (d.tau_m_s, d.tau_m_s, d.tau_yaw)[c]
+        plants = {
+            "design": (ch.gain_k, tau_design, ch.A, ch.B),
+            "true": (true[c][0], true[c][1], *zoh_axis_model(true[c][0], true[c][1], ts)),
+        }
+        for which in ("nominal", "end"):
+            for pname, (k, tau, A, B) in plants.items():
+                if run.controller == "pid":
+                    g = PIDController(d).gains
+                    m = pid_margins(g, 1.0 / ch.gain_k, k, tau, ts)
+                else:
+                    R, S = _loop_polys(run, c, which)
+                    m = rst_margins(A, B, R, S, ts)
+                recs.append(
+                    {
+                        "scenario": run.scenario.name,
+                        "controller": run.controller,
+                        "axis": ax,
+                        "controller_state": which,
+                        "plant": pname,
+                        **m,
+                    }
+                )
+    return recs
+
+
+def write_margins(recs: list[dict], outdir: Path) -> None:
+    """margins.json and margins.md (every scenario, controller, axis, state and plant)."""
+    (outdir / "margins.json").write_text(json.dumps(recs, indent=1))
+    lines = [
+        "# Stability margins (loop broken at the plant input)",
+        "",
+        "`nominal`: the designed controller; `end`: the controller in use at the end of the run "
+        "(F-Hybrid's adapted R, S; the adaptive RST's last re-solve; the fixed RST and the PID "
+        "do not change). `design`: against the design model; `true`: against the simulated "
+        "vehicle's linearised axis (its inertia and actuator lag). rho: closed-loop spectral "
+        "radius (>= 1: unstable). Definitions: research/margins.py.",
+        "",
+        "| scenario | controller | axis | state | plant | GM [dB] | PM [deg] | delay margin [ms] "
+        "| Ms | rho |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in recs:
+        dm = r["delay_margin_s"]
+        lines.append(
+            f"| {r['scenario']} | {LABELS[r['controller']]} | {r['axis']} | "
+            f"{r['controller_state']} | {r['plant']} | {_fmt(r['gain_margin_db'], 1)} | "
+            f"{_fmt(r['phase_margin_deg'], 1)} | {_fmt(None if dm is None else 1e3 * dm, 0)} | "
+            f"{_fmt(r['ms'], 2)} | {_fmt(r['spectral_radius'], 3)} |"
+        )
+    (outdir / "margins.md").write_text("\n".join(lines).replace("not settled", "-") + "\n")
+
+
+def write_frequency_figures(runs: dict[str, Run], outdir: Path) -> list[Path]:
+    """Bode and Nyquist of every controller's loop per attitude axis (nominal vs end, with the
+    true plant), and the closed-loop pole-zero maps."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from autopilot.control.pid import PIDController
+    from autopilot.control.polynomials import zoh_axis_model
+    from research.margins import pid_loop, rst_loop
+
+    sc = next(iter(runs.values())).scenario
+    fig_b, axb = plt.subplots(2, 3, figsize=(13, 6.5), sharex=True)
+    fig_n, axn = plt.subplots(1, 3, figsize=(13, 4.6))
+    fig_p, axp = plt.subplots(1, 3, figsize=(13, 4.6))
+    for name, run in runs.items():
+        d = run.design
+        ts = d.ts_s
+        true = true_axis_plants(run)
+        for c in range(3):
+            ch = d.channels[c]
+            tau_design = (d.tau_m_s, d.tau_m_s, d.tau_yaw)[c]
+            At, Bt = zoh_axis_model(true[c][0], true[c][1], ts)
+            for which, plant, ls in (("nominal", "design", "-"), ("end", "true", "--")):
+                if name == "pid":
+                    g = PIDController(d).gains
+                    k, tau = (ch.gain_k, tau_design) if plant == "design" else true[c]
+                    w, L = pid_loop(g, 1.0 / ch.gain_k, k, tau, ts)
+                else:
+                    R, S = _loop_polys(run, c, which)
+                    A, B = (ch.A, ch.B) if plant == "design" else (At, Bt)
+                    w, L = rst_loop(A, B, R, S, ts)
+                st = {"color": STYLE[name]["color"], "lw": 1.1, "ls": ls}
+                lab = f"{LABELS[name]} ({which}, {plant})" if c == 0 else None
+                axb[0, c].semilogx(w, 20 * np.log10(np.abs(L)), label=lab, **st)
+                axb[1, c].semilogx(w, np.degrees(np.unwrap(np.angle(L))), **st)
+                axn[c].plot(L.real, L.imag, label=lab, **st)
+                if name != "pid":
+                    R, S = _loop_polys(run, c, which)
+                    A, B = (ch.A, ch.B) if plant == "design" else (At, Bt)
+                    poles = np.roots(np.polyadd(np.polymul(A, R), np.polymul(B, S)))
+                    mk = "x" if which == "nominal" else "+"
+                    axp[c].plot(
+                        poles.real, poles.imag, mk, color=st["color"], ms=7,
+                        label=f"{LABELS[name]} poles ({which}, {plant})" if c == 0 else None,
+                    )  # fmt: skip
+                    if which == "nominal":
+                        zeros = np.roots(np.polymul(B, ch.T))
+                        axp[c].plot(
+                            zeros.real, zeros.imag, "o", mfc="none", color=st["color"], ms=6
+                        )
+    for c, ax in enumerate(AXES):
+        axb[0, c].axhline(0.0, color="0.5", lw=0.8)
+        axb[1, c].axhline(-180.0, color="0.5", lw=0.8)
+        axb[0, c].set_title(ax)
+        axb[1, c].set_xlabel("w [rad/s]")
+        axb[0, c].set_ylim(-40, 60)
+        axn[c].plot([-1], [0], "k+", ms=12)
+        axn[c].set_xlim(-3, 1)
+        axn[c].set_ylim(-2, 2)
+        axn[c].set_title(f"{ax}: Nyquist of L")
+        axn[c].grid(True, alpha=0.3)
+        t = np.linspace(0, 2 * np.pi, 400)
+        axp[c].plot(np.cos(t), np.sin(t), color="0.5", lw=0.8)
+        axp[c].set_aspect("equal")
+        axp[c].set_xlim(-1.6, 1.2)
+        axp[c].set_ylim(-1.1, 1.1)
+        axp[c].set_title(f"{ax}: closed-loop poles (x/+), zeros of B T (o)")
+        for a in (axb[0, c], axb[1, c], axp[c]):
+            a.grid(True, alpha=0.3)
+    axb[0, 0].set_ylabel("|L| [dB]")
+    axb[1, 0].set_ylabel("arg L [deg]")
+    axb[0, 0].legend(fontsize=6)
+    axn[0].legend(fontsize=6)
+    axp[0].legend(fontsize=6)
+    paths = []
+    for fig, nm, title in (
+        (fig_b, "fig_bode.png", "Bode of the loop at the plant input"),
+        (fig_n, "fig_nyquist.png", "Nyquist of the loop at the plant input (-1 marked)"),
+        (fig_p, "fig_polezero.png", "closed-loop pole-zero maps"),
+    ):
+        fig.suptitle(
+            f"{sc.name}: {title}; solid: nominal vs design model, dashed: at the end vs the "
+            "true linearised plant",
+            fontsize=9,
+        )
+        fig.tight_layout()
+        fig.savefig(outdir / nm, dpi=90)
+        plt.close(fig)
+        paths.append(outdir / nm)
+    return paths
+
+
 def reproduce(
-    outdir: Path, names: Sequence[str], figures: bool = True, stream=sys.stderr
+    outdir: Path,
+    names: Sequence[str],
+    figures: bool = True,
+    stream=sys.stderr,
+    controllers: Sequence[str] = CONTROLLERS,
+    design_overrides: dict | None = None,
 ) -> list[dict]:
-    """Run ``names`` x both controllers, write everything under ``outdir``; return records."""
+    """Run ``names`` x ``controllers``, write everything under ``outdir``; return records.
+
+    ``design_overrides`` (e.g. ``{"integral": True}``) go to every controller's design; the
+    ``integral`` key only to :data:`INTEGRAL_CAPABLE` ones."""
+    import dataclasses
+
     scenarios = [SCENARIOS[n]() for n in names]
     outdir.mkdir(parents=True, exist_ok=True)
-    prog = _Progress(len(scenarios) * (len(CONTROLLERS) + (1 if figures else 0)), stream)
+    prog = _Progress(len(scenarios) * (len(controllers) + (1 if figures else 0)), stream)
     records: list[dict] = []
+    margin_recs: list[dict] = []
     for sc in scenarios:
         sdir = outdir / sc.name
         sdir.mkdir(exist_ok=True)
         runs: dict[str, Run] = {}
-        for c in CONTROLLERS:
+        for c in controllers:
             label = f"{sc.name} / {c}"
-            runs[c] = simulate(sc, c, progress=lambda f, lb=label: prog.update(lb, f))
+            over = dict(design_overrides or {})
+            if c not in INTEGRAL_CAPABLE:
+                over.pop("integral", None)
+            scc = dataclasses.replace(sc, design_overrides={**sc.design_overrides, **over})
+            runs[c] = simulate(scc, c, progress=lambda f, lb=label: prog.update(lb, f))
             prog.step_done()
             write_csv(runs[c], sdir / f"{c}.csv")
             records += run_metrics(runs[c])
+            margin_recs += run_margins(runs[c])
         if figures:
             prog.update(f"{sc.name} / figures", 0.0)
             write_figures(runs, sdir)
+            write_frequency_figures(runs, sdir)
             prog.step_done()
             prog.update(f"{sc.name} / figures", 0.0)
     write_metrics(records, scenarios, outdir)
+    write_margins(margin_recs, outdir)
     prog.close(
-        f"wrote {outdir}/metrics.md, metrics.json, metrics.csv and "
+        f"wrote {outdir}/metrics.md, metrics.json, metrics.csv, margins.json, margins.md and "
         f"{len(scenarios)} scenario folder(s) in {time.perf_counter() - prog.t0:.1f} s"
     )
     return records
@@ -1004,10 +1232,28 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="also run the design variants of ABLATIONS (writes ablations.md)",
     )
+    ap.add_argument(
+        "--controller",
+        action="append",
+        choices=CONTROLLERS,
+        default=None,
+        help="controller(s) to run (repeatable; default: all four)",
+    )
+    ap.add_argument(
+        "--integral",
+        action="store_true",
+        help="integral action in the RST designs (fixed RST and F-Hybrid: Hr = q - 1)",
+    )
     args = ap.parse_args(argv)
-    names = args.scenario or list(SCENARIOS)
+    names = args.scenario or list(DEFAULT_SCENARIOS)
     try:
-        reproduce(args.out, names, figures=not args.no_figures)
+        reproduce(
+            args.out,
+            names,
+            figures=not args.no_figures,
+            controllers=args.controller or CONTROLLERS,
+            design_overrides={"integral": True} if args.integral else None,
+        )
         if args.ablations:
             ablations(args.out, names)
             write_linear(args.out)

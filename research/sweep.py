@@ -1,13 +1,19 @@
-"""trirotor-sweep: Monte-Carlo robustness campaign, F-Hybrid vs adaptive RST.
+"""trirotor-sweep: Monte-Carlo robustness campaign over every controller.
 
 N vehicles are drawn around a preset (inertia, mass, rotor lag, initial attitude, a constant
-disturbance torque), all seeded from one integer, and flown with both controllers, designed
-on the *nominal* preset, on the batch simulator (simulator.batch.BatchSimulation: every
-vehicle runs the single-vehicle kernel). The report gives, per controller, how many vehicles
-stayed up and settled, and the spread of settling time, overshoot and steady-state error per
-attitude axis (metric definitions: research.paper.signal_metrics).
+disturbance torque), all seeded from one integer, and flown with each controller (F-Hybrid, the
+adaptive RST, the fixed RST, the cascaded PID), all designed on the *nominal* preset, on the
+batch simulator (simulator.batch.BatchSimulation: every vehicle runs the single-vehicle
+kernel). The report gives, per controller, how many vehicles crashed, settled (all axes, and
+within the paper's 1.5 s), still oscillate at the end (> 0.1 deg peak-to-peak over the last
+second on any axis), and the spread of settling time, overshoot and steady-state error per
+attitude axis (metric definitions: research.paper.signal_metrics), plus box plots of the
+settling times (PNG).
 
     trirotor-sweep --n 64 --preset paper --seed 1 --out sweep/
+
+:func:`run_vehicle` is one vehicle's run as a pure function (numbers in, a result dict out),
+for an execution layer that distributes vehicles.
 """
 
 from __future__ import annotations
@@ -23,9 +29,13 @@ from pathlib import Path
 import numpy as np
 
 from autopilot.control import ControlDesign, FlightControl, Geometry, Measurement, Setpoint
-from research.paper import CONTROLLERS, LABELS, _Progress, signal_metrics
+from research.paper import CONTROLLERS, INTEGRAL_CAPABLE, LABELS, _Progress, signal_metrics
 
 AXES = ("phi", "theta", "psi")
+OSC_WINDOW_S = 1.0
+"""A vehicle "oscillates at the end" if an attitude axis swings by more than OSC_PP_DEG peak to
+peak over the last OSC_WINDOW_S of the flight (issue 10's audit definition)."""
+OSC_PP_DEG = 0.1
 
 
 @dataclass(frozen=True)
@@ -97,12 +107,19 @@ def fly(
     record_dt_s: float,
     progress=None,
     flight_options: dict | None = None,
+    design_options: dict | None = None,
 ) -> dict[str, np.ndarray]:
-    """Fly every vehicle with ``controller``; dense Euler angles [deg] and ground contact."""
+    """Fly every vehicle with ``controller``; dense Euler angles [deg] and ground contact.
+
+    ``design_options``: ControlDesign fields (e.g. ``{"integral": True}``; ``integral`` is
+    dropped for controllers that do not take it, see research.paper.INTEGRAL_CAPABLE)."""
     from simulator.batch import BatchSimulation
 
     n = len(params)
-    design = ControlDesign.from_sim_params(base, ts_s=ts_s)
+    dopts = dict(design_options or {})
+    if controller not in INTEGRAL_CAPABLE:
+        dopts.pop("integral", None)
+    design = ControlDesign.from_sim_params(base, ts_s=ts_s, **dopts)
     geo = Geometry.from_sim_params(base)
     opts = flight_options or {}
     fcs = [FlightControl(design, geo, controller=controller, **opts) for _ in range(n)]
@@ -167,15 +184,23 @@ def summarise(flight: dict[str, np.ndarray], claim_s: float = 1.5) -> tuple[dict
     e = flight["euler_deg"]
     n = e.shape[1]
     per = []
+    end = t >= t[-1] - OSC_WINDOW_S
     for i in range(n):
         crashed = bool(flight["ground"][:, i].any() or flight["refused"][i])
         rec = {"vehicle": i, "crashed": crashed}
+        osc = False
         for a, ax in enumerate(AXES):
             m = signal_metrics(t, e[:, i, a], 0.0, 0.0)
             rec[ax] = {k: m[k] for k in ("d0", "settling_s", "overshoot_pct", "e_ss", "peak_abs")}
+            tail = e[end, i, a]
+            pp = float(np.max(tail) - np.min(tail)) if np.all(np.isfinite(tail)) else math.inf
+            rec[ax]["pp_end_deg"] = pp
+            osc = osc or pp > OSC_PP_DEG
+        rec["oscillating_at_end"] = bool(osc and not crashed)
         per.append(rec)
     ok = [r for r in per if not r["crashed"]]
     summ: dict = {"n": n, "crashed": n - len(ok)}
+    summ["oscillating_at_end"] = sum(r["oscillating_at_end"] for r in ok)
     settled_all = [r for r in ok if all(r[ax]["settling_s"] is not None for ax in AXES)]
     summ["settled_all_axes"] = len(settled_all)
     summ["within_claim_all_axes"] = sum(
@@ -193,8 +218,87 @@ def summarise(flight: dict[str, np.ndarray], claim_s: float = 1.5) -> tuple[dict
             "overshoot_median_pct": float(np.median(osv)) if len(osv) else None,
             "overshoot_p90_pct": float(np.percentile(osv, 90)) if len(osv) else None,
             "e_ss_median_deg": float(np.median(ess)) if len(ess) else None,
+            "e_ss_p90_deg": float(np.percentile(ess, 90)) if len(ess) else None,
+            "e_ss_max_deg": float(np.max(ess)) if len(ess) else None,
+            "pp_end_median_deg": float(np.median([r[ax]["pp_end_deg"] for r in ok]))
+            if ok
+            else None,
+            "pp_end_max_deg": float(np.max([r[ax]["pp_end_deg"] for r in ok])) if ok else None,
         }
     return summ, per
+
+
+def run_vehicle(
+    params,
+    euler0_rad,
+    torque_nm,
+    controller: str,
+    *,
+    base,
+    ts_s: float,
+    duration_s: float = 5.0,
+    record_dt_s: float = 0.005,
+    flight_options: dict | None = None,
+    design_options: dict | None = None,
+) -> dict:
+    """One vehicle of a campaign as a pure function: its SimParams, initial Euler angles
+    (3) [rad], constant torque (3) [N m], the controller (designed on ``base``, the nominal
+    preset) -> the per-vehicle record of :func:`summarise` (crashed, per-axis settling,
+    overshoot, e_ss, peak, end swing, oscillating_at_end). Deterministic: the same inputs give
+    the same record; the batch of :func:`fly` gives the same records vehicle by vehicle."""
+    flight = fly(
+        controller,
+        base,
+        [params],
+        np.asarray(euler0_rad, dtype=float).reshape(1, 3),
+        np.asarray(torque_nm, dtype=float).reshape(1, 3),
+        ts_s,
+        duration_s,
+        record_dt_s,
+        flight_options=flight_options,
+        design_options=design_options,
+    )
+    return summarise(flight)[1][0]
+
+
+def write_settling_figure(vehicles: dict[str, list[dict]], title: str, path: Path) -> Path:
+    """Box plots of the settling time per axis and controller (settled vehicles only; the
+    count settled is printed under each box), and histograms of the end swing."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(vehicles)
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7))
+    for a, ax in enumerate(AXES):
+        data, labels = [], []
+        for c in names:
+            ok = [r for r in vehicles[c] if not r["crashed"]]
+            st = [r[ax]["settling_s"] for r in ok if r[ax]["settling_s"] is not None]
+            data.append(st if st else [math.nan])
+            labels.append(f"{LABELS[c]}\n{len(st)}/{len(vehicles[c])}")
+        axp = axes[0, a]
+        axp.boxplot(data, tick_labels=labels, showfliers=True)
+        axp.axhline(1.5, color="0.5", lw=0.8, ls="--")
+        axp.set_title(f"{ax}: 2 % settling time [s] (settled/all)")
+        axp.tick_params(axis="x", labelsize=7)
+        axp.grid(True, alpha=0.3)
+        axh = axes[1, a]
+        bins = np.geomspace(1e-4, 30.0, 30)
+        for c in names:
+            pp = [max(r[ax]["pp_end_deg"], 1e-4) for r in vehicles[c] if not r["crashed"]]
+            axh.hist(pp, bins=bins, histtype="step", lw=1.3, label=LABELS[c])
+        axh.axvline(OSC_PP_DEG, color="0.5", lw=0.8, ls="--")
+        axh.set_xscale("log")
+        axh.set_title(f"{ax}: peak-to-peak over the last {OSC_WINDOW_S:g} s [deg]")
+        axh.grid(True, alpha=0.3)
+    axes[1, 0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
 
 
 def _f(v, nd=2) -> str:
@@ -202,20 +306,37 @@ def _f(v, nd=2) -> str:
 
 
 def report_markdown(
-    preset: str, n: int, seed: int, ts_s: float, summaries: dict, spread: Spread
+    preset: str,
+    n: int,
+    seed: int,
+    ts_s: float,
+    summaries: dict,
+    spread: Spread,
+    design_options: dict | None = None,
+    command: str = "",
 ) -> str:
+    dopts = design_options or {}
+    integ = (
+        "integral action on (Hr = q - 1 in the fixed RST and F-Hybrid)"
+        if dopts.get("integral")
+        else "no integral action in the RST designs (a constant torque leaves an offset there; "
+        "the PID has its integrator)"
+    )
     lines = [
         f"# Monte-Carlo sweep: {n} vehicles around the {preset} preset, seed {seed}, Ts {ts_s} s",
         "",
+        *([f"`{command}`", ""] if command else []),
         f"Inertia x{list(spread.inertia)} per axis, mass x{list(spread.mass)}, rotor lag "
         f"x{list(spread.rotor_lag)}, initial |attitude| in {list(spread.euler0_deg)} deg "
-        f"(random sign), constant torque N(0, {spread.torque_std_nm} N m) per axis (the RST "
-        "has no integral action: a torque leaves an offset). Settling to 2 % of the initial "
-        "angle; controllers designed on the nominal preset.",
+        f"(random sign), constant torque N(0, {spread.torque_std_nm} N m) per axis; {integ}. "
+        "Settling to 2 % of the initial angle; every controller designed on the nominal "
+        f"preset; design options {dopts or 'default'}. Oscillating at end: > {OSC_PP_DEG} deg "
+        f"peak to peak on an axis over the last {OSC_WINDOW_S:g} s.",
         "",
-        "| controller | crashed | settled (all axes) | <= 1.5 s (all axes) | axis | "
-        "settling median / p90 [s] | overshoot median / p90 [%] | e_ss median [deg] |",
-        "|---|---|---|---|---|---|---|---|",
+        "| controller | crashed | settled (all axes) | <= 1.5 s (all axes) | oscillating at end "
+        "| axis | settling median / p90 [s] | overshoot median / p90 [%] | "
+        "e_ss median / p90 / max [deg] | end p-p median / max [deg] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c, s in summaries.items():
         for j, ax in enumerate(AXES):
@@ -223,17 +344,42 @@ def report_markdown(
             head = (
                 (
                     f"| {LABELS[c]} | {s['crashed']}/{s['n']} | {s['settled_all_axes']} | "
-                    f"{s['within_claim_all_axes']} |"
+                    f"{s['within_claim_all_axes']} | {s['oscillating_at_end']} |"
                 )
                 if j == 0
-                else "| | | | |"
+                else "| | | | | |"
             )
             lines.append(
                 f"{head} {ax} | {_f(a['settling_median_s'])} / "
                 f"{_f(a['settling_p90_s'])} | {_f(a['overshoot_median_pct'], 1)} / "
-                f"{_f(a['overshoot_p90_pct'], 1)} | {_f(a['e_ss_median_deg'], 3)} |"
+                f"{_f(a['overshoot_p90_pct'], 1)} | {_f(a['e_ss_median_deg'], 3)} / "
+                f"{_f(a['e_ss_p90_deg'], 3)} / {_f(a['e_ss_max_deg'], 3)} | "
+                f"{_f(a['pp_end_median_deg'], 3)} / {_f(a['pp_end_max_deg'], 2)} |"
             )
     return "\n".join(lines) + "\n"
+
+
+def _design_options(items: list[str]) -> dict:
+    """``KEY=VALUE`` strings -> ControlDesign fields (numbers, true/false), checked by name."""
+    import dataclasses
+
+    fields = {f.name for f in dataclasses.fields(ControlDesign)} - {"channels"}
+    out: dict = {}
+    for it in items:
+        key, sep, val = it.partition("=")
+        if not sep or key not in fields:
+            raise ValueError(
+                f"--design {it!r}: expected KEY=VALUE with KEY one of {sorted(fields)}"
+            )
+        low = val.strip().lower()
+        if low in ("true", "false"):
+            out[key] = low == "true"
+        else:
+            try:
+                out[key] = float(val)
+            except ValueError:
+                out[key] = val
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -253,7 +399,19 @@ def main(argv: list[str] | None = None) -> int:
         action="append",
         choices=CONTROLLERS,
         default=None,
-        help="controller(s) to fly (repeatable; default both)",
+        help="controller(s) to fly (repeatable; default all four)",
+    )
+    ap.add_argument(
+        "--integral",
+        action="store_true",
+        help="integral action in the RST designs (fixed RST and F-Hybrid: Hr = q - 1)",
+    )
+    ap.add_argument(
+        "--design",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a ControlDesign field for every controller, e.g. adapt_leak=0.5 (repeatable)",
     )
     ap.add_argument(
         "--torque-std",
@@ -279,6 +437,12 @@ def main(argv: list[str] | None = None) -> int:
     if not (args.torque_std >= 0 and math.isfinite(args.torque_std)):
         ap.error("--torque-std must be >= 0")
     ctrls = args.controller or list(CONTROLLERS)
+    try:
+        dopts = _design_options(args.design)
+    except ValueError as exc:
+        ap.error(str(exc))
+    if args.integral:
+        dopts["integral"] = True
     t0 = time.perf_counter()
     spread = Spread(torque_std_nm=args.torque_std)
     base, params, euler0, torque, draws = draw(args.preset, args.n, args.seed, spread)
@@ -296,6 +460,7 @@ def main(argv: list[str] | None = None) -> int:
                 args.duration,
                 0.005,
                 progress=lambda f, lb=c: prog.update(f"{lb} x {args.n}", f),
+                design_options=dopts,
             )
         except ValueError as exc:
             print(f"trirotor-sweep: {exc}", file=sys.stderr)
@@ -303,7 +468,8 @@ def main(argv: list[str] | None = None) -> int:
         prog.step_done()
         summaries[c], vehicles[c] = summarise(flight)
     prog.close(f"{args.n} vehicles x {len(ctrls)} controllers in {time.perf_counter() - t0:.1f} s")
-    md = report_markdown(args.preset, args.n, args.seed, ts, summaries, spread)
+    cmd = "trirotor-sweep " + " ".join(argv if argv is not None else sys.argv[1:])
+    md = report_markdown(args.preset, args.n, args.seed, ts, summaries, spread, dopts, cmd)
     print(md)
     if args.out is not None:
         try:
@@ -314,6 +480,8 @@ def main(argv: list[str] | None = None) -> int:
                 "n": args.n,
                 "seed": args.seed,
                 "ts_s": ts,
+                "design_options": dopts,
+                "command": cmd,
                 "summary": summaries,
                 "vehicles": vehicles,
                 "draws": {k: v.tolist() for k, v in draws.items()},
@@ -321,6 +489,12 @@ def main(argv: list[str] | None = None) -> int:
                 "torque_nm": torque.tolist(),
             }
             (args.out / "sweep.json").write_text(json.dumps(payload, indent=1))
+            write_settling_figure(
+                vehicles,
+                f"{args.n} vehicles around the {args.preset} preset, seed {args.seed}, Ts {ts} s, "
+                f"torque std {args.torque_std} N m" + (", integral" if args.integral else ""),
+                args.out / "settling.png",
+            )
         except OSError as exc:
             print(f"trirotor-sweep: cannot write to {args.out}: {exc}", file=sys.stderr)
             return 1

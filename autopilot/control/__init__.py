@@ -19,6 +19,9 @@ _WHERE = {
     "allocate": "allocation",
     "ARSTController": "controllers",
     "Controller": "controllers",
+    "CONTROLLER_NAMES": "controllers",
+    "PIDController": "pid",
+    "RSTController": "controllers",
     "FHybridController": "controllers",
     "make_controller": "controllers",
     "CHANNELS": "design",
@@ -33,6 +36,7 @@ _WHERE = {
 
 __all__ = [
     "CHANNELS",
+    "CONTROLLER_NAMES",
     "ARSTController",
     "Actuation",
     "Allocation",
@@ -44,6 +48,8 @@ __all__ = [
     "FlightControl",
     "Geometry",
     "Measurement",
+    "PIDController",
+    "RSTController",
     "Setpoint",
     "allocate",
     "make_controller",
@@ -52,13 +58,16 @@ __all__ = [
 if TYPE_CHECKING:
     from autopilot.control.allocation import Allocation, Geometry, allocate
     from autopilot.control.controllers import (
+        CONTROLLER_NAMES,
         ARSTController,
         Controller,
         FHybridController,
+        RSTController,
         make_controller,
     )
     from autopilot.control.design import CHANNELS, ChannelDesign, ControlDesign
     from autopilot.control.flight import Actuation, FlightControl, Measurement, Setpoint
+    from autopilot.control.pid import PIDController
     from autopilot.control.polynomials import DesignError
 
 

@@ -1,4 +1,6 @@
-"""The two four-channel controllers behind one interface: ``fhybrid`` and ``arst``.
+"""The four-channel controllers behind one interface: ``fhybrid`` (F-Hybrid), ``arst`` (the
+adaptive RST of ref [20]), ``rst`` (the fixed pole-placement RST, no adaptation) and ``pid``
+(the cascaded angle-P -> rate-PID baseline, :mod:`autopilot.control.pid`).
 
 Both take the measured outputs ``y = (phi, theta, psi [rad], h [m])`` and references ``uc``
 (same units) once per sample and return ``u = (L, M, N [N m], dF [N, up-positive])``. They are
@@ -16,6 +18,7 @@ import numpy as np
 from autopilot.control import kernels as K
 from autopilot.control.design import CHANNELS, ControlDesign
 from autopilot.control.fuzzy import FuzzySurface, load_surface
+from autopilot.control.pid import PIDController
 from autopilot.control.polynomials import zoh_axis_model
 
 DEG = 180.0 / math.pi
@@ -340,11 +343,20 @@ class ARSTController(_ChannelBank):
         return self._x[:, K.AX_TH : K.AX_TH + 6].copy()
 
 
-CONTROLLERS = {"fhybrid": FHybridController, "arst": ARSTController}
+CONTROLLERS = {
+    "fhybrid": FHybridController,
+    "arst": ARSTController,
+    "rst": RSTController,
+    "pid": PIDController,
+}
+CONTROLLER_NAMES = ("fhybrid", "arst", "rst", "pid")
+"""Every controller, in the order of the CTL_TYPE parameter (0 = fhybrid ... 3 = pid)."""
 
 
-def make_controller(name: str, design: ControlDesign) -> FHybridController | ARSTController:
-    """The controller called ``name`` (``"fhybrid"`` or ``"arst"``) for ``design``."""
+def make_controller(
+    name: str, design: ControlDesign
+) -> FHybridController | ARSTController | PIDController:
+    """The controller called ``name`` (one of :data:`CONTROLLER_NAMES`) for ``design``."""
     try:
         cls = CONTROLLERS[name]
     except KeyError:

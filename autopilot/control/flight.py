@@ -1,9 +1,9 @@
 """FlightControl: one control sample from a measurement and a setpoint to actuator commands.
 
 The runtime calls :meth:`FlightControl.step` once per ``design.ts_s`` (100 Hz by default). It
-runs the chosen four-channel controller (``fhybrid`` or ``arst``), adds the tilt-compensated
-hover thrust to the altitude channel and allocates the result to rotor speeds and the tail
-angle. It holds no clock: time advances one sample per call.
+runs the chosen four-channel controller (``fhybrid``, ``arst``, ``rst`` or ``pid``), adds the
+tilt-compensated hover thrust to the altitude channel and allocates the result to rotor speeds
+and the tail angle. It holds no clock: time advances one sample per call.
 
 Decoupling (on by default): the per-axis design model is a decoupled double integrator, so the
 rigid body's cross terms are cancelled by feedforward, ``tau = u + w x (I w) + w x h_rotors``
@@ -30,6 +30,7 @@ from autopilot.control import kernels as K
 from autopilot.control.allocation import SPIN, Geometry, allocate_kernel
 from autopilot.control.controllers import make_controller
 from autopilot.control.design import ControlDesign
+from autopilot.control.pid import pid_step
 
 MIN_TILT_COS = 0.5
 """Tilt compensation 1/(cos phi cos theta) is capped at 2 (60 deg of combined tilt)."""
@@ -58,7 +59,9 @@ W_Y = W_G + 5  # measured outputs phi, theta, psi [rad], h [m]
 W_UC = W_Y + 4  # references, same units
 W_TQ = W_UC + 4  # body moments asked (L, M, N) [N m]
 W_OUT = W_TQ + 3  # allocate_kernel's output (9)
-W_N = W_OUT + 9
+W_CLIMB = W_OUT + 9  # climb rate [m/s, up] (written for the PID only, which uses it)
+W_RATES = W_CLIMB + 1  # the PID's measured rates: Euler rates [rad/s] and climb [m/s]
+W_N = W_RATES + 4
 # The compiled sample's result: w_ref (3), alpha, torque (3), thrust, saturated.
 R_W = 0
 R_ALPHA = 3
@@ -228,6 +231,48 @@ def _sample_arst(
     return True
 
 
+@numba.njit(cache=True)
+def _sample_pid(
+    cp,
+    x,
+    gains,
+    cargs,
+    adapt,
+    u,
+    w,
+    res,
+    y0,
+    y1,
+    y2,
+    y3,
+    p,
+    q,
+    r,
+    uc0,
+    uc1,
+    uc2,
+    uc3,
+    bypass,
+    thrust_cmd,
+):  # pragma: no cover - compiled
+    """One FlightControl sample with the cascaded PID (pid.pid_step); ``cargs`` = (ts,). The
+    gyro's body rates become Euler rates (the channels are Euler angles); the climb rate is
+    read from the work array (W_CLIMB). ``gains`` and ``adapt`` are unused."""
+    y, uc = _stage_inputs(w, y0, y1, y2, y3, uc0, uc1, uc2, uc3)
+    rates = w[W_RATES : W_RATES + 4]
+    sphi = math.sin(y0)
+    cphi = math.cos(y0)
+    cth = max(math.cos(y1), 1e-6)
+    rates[0] = p + (q * sphi + r * cphi) * math.sin(y1) / cth
+    rates[1] = q * cphi - r * sphi
+    rates[2] = (q * sphi + r * cphi) / cth
+    rates[3] = w[W_CLIMB]
+    if not pid_step(cp, x, y, rates, True, uc, cargs[0], u):
+        return False
+    _finish_work(u, w, res, p, q, r, bypass, thrust_cmd)
+    return True
+
+
 @numba.njit(cache=True, inline="always")
 def _finish_work(u, w, res, p, q, r, bypass, thrust_cmd):  # pragma: no cover - compiled
     _finish_sample(
@@ -333,10 +378,14 @@ class FlightControl:
         # The compiled sample's leading arguments: the controller's arrays and constants
         # (all updated in place, never replaced), then the adaptation switch, then ours.
         c = self.controller
-        if c.name == "fhybrid":
+        if c.name in ("fhybrid", "rst"):
             self._kernel = _sample_fhybrid
             gains = c._args[0]
             cargs = [float(v) for v in c._args[1:8]] + [1.0 if c._args[8] else 0.0]
+        elif c.name == "pid":
+            self._kernel = _sample_pid
+            gains = np.zeros((1, 1, 3))  # unused
+            cargs = [float(design.ts_s)]
         else:
             self._kernel = _sample_arst
             gains = np.zeros((1, 1, 3))  # unused
@@ -417,7 +466,12 @@ class FlightControl:
         y3 = float(meas.altitude_m)
         if not (isfinite(y0) and isfinite(y1) and isfinite(y2) and isfinite(y3)):
             raise ValueError(f"measurement not finite: euler={list(e)}, altitude={meas.altitude_m}")
-        if self.decouple:
+        if self._kernel is _sample_pid:
+            climb = float(meas.climb_m_s)
+            if not isfinite(climb):
+                raise ValueError(f"measurement not finite: climb={meas.climb_m_s}")
+            self._w[W_CLIMB] = climb
+        if self.decouple or self._kernel is _sample_pid:
             om = meas.omega_body_rad_s
             p = float(om[0])
             q = float(om[1])
@@ -425,7 +479,7 @@ class FlightControl:
             if not (isfinite(p) and isfinite(q) and isfinite(r)):
                 raise ValueError(f"measurement not finite: omega={list(om)}")
         else:
-            p = q = r = 0.0  # the rates only feed the decoupling
+            p = q = r = 0.0  # the rates only feed the decoupling (and the PID's rate loop)
         se = sp.euler_rad
         if len(se) != 3:
             raise ValueError(f"Setpoint.euler_rad needs 3 entries, got {len(se)}")

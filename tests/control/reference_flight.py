@@ -136,7 +136,22 @@ class ReferenceFlightControl:
         self._bypass = bypass
         if not (math.isfinite(uc[0]) and math.isfinite(uc[1]) and math.isfinite(uc[2])):
             raise ValueError(f"Setpoint.euler_rad not finite: {list(e)}")
-        u = self.controller.step(y, uc)
+        if self.controller.name == "pid":
+            # the PID's rate loop: body rates -> Euler rates, and the climb rate
+            p, q, r = (float(v) for v in meas.omega_body_rad_s)
+            sphi, cphi = math.sin(y[0]), math.cos(y[0])
+            cth = max(math.cos(y[1]), 1e-6)
+            rates = np.array(
+                [
+                    p + (q * sphi + r * cphi) * math.sin(y[1]) / cth,
+                    q * cphi - r * sphi,
+                    (q * sphi + r * cphi) / cth,
+                    float(meas.climb_m_s),
+                ]
+            )
+            u = self.controller.step(y, uc, rates)
+        else:
+            u = self.controller.step(y, uc)
         if bypass:
             col = thrust_cmd
         else:

@@ -231,7 +231,7 @@ def test_non_finite_input_refused_and_state_kept(name):
 
 def test_unknown_controller_name():
     with pytest.raises(ValueError, match="unknown controller"):
-        make_controller("pid", design())
+        make_controller("lqr", design())
 
 
 @pytest.mark.parametrize("structured", [False, True])

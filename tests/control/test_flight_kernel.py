@@ -58,7 +58,7 @@ OPTIONS = [
 
 
 @pytest.mark.parametrize("preset", ["realistic", "paper"])
-@pytest.mark.parametrize("controller", ["fhybrid", "arst"])
+@pytest.mark.parametrize("controller", ["fhybrid", "arst", "rst", "pid"])
 @pytest.mark.parametrize("options", OPTIONS, ids=lambda o: ",".join(o) or "default")
 def test_compiled_sample_is_bit_identical_to_the_python_one(preset, controller, options):
     p = load_params(preset)
@@ -88,10 +88,11 @@ def test_compiled_sample_is_bit_identical_to_the_python_one(preset, controller, 
         saturated += a.saturated
     assert fc.internals() == ref.internals()
     assert saturated > 0  # the saturation branches were compared
-    if controller == "fhybrid":
+    if controller in ("fhybrid", "rst"):
         # ... and the free ones (ARST, fed measurements that do not answer its commands,
-        # identifies nonsense and saturates throughout; the closed-loop golden trajectories
-        # of benchmarks/golden_trajectory.py cover its free samples)
+        # identifies nonsense and saturates throughout, and the PID's rate loop answers these
+        # random 0.3 rad/s rates with full torque; the closed-loop golden trajectories of
+        # benchmarks/golden_trajectory.py and tests/control/test_pid.py cover free samples)
         assert saturated < 400
 
 

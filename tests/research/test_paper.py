@@ -41,7 +41,7 @@ def results(tmp_path_factory):
 
 def test_json_has_one_record_per_scenario_controller_signal(results):
     _, data, recs = results
-    assert len(data["records"]) == 3 * 2 * 5 == len(recs)
+    assert len(data["records"]) == 3 * len(paper.CONTROLLERS) * 5 == len(recs)
     for r in data["records"]:
         for k in (
             "settling_s",
@@ -58,6 +58,32 @@ def test_json_has_one_record_per_scenario_controller_signal(results):
         ):
             assert k in r
     assert data["claim"] == {"settling_s": 1.5, "overshoot_pct": 1.0, "e_ss": 0.01}
+
+
+def test_margins_json_covers_every_scenario_controller_axis(results):
+    """Issue 10: gain, phase and delay margins and Ms per scenario, controller and axis, for the
+    nominal design and the controller at the end, against the design and the true plant."""
+    out, _, _ = results
+    recs = json.loads((out / "margins.json").read_text())
+    keys = {
+        (r["scenario"], r["controller"], r["axis"], r["controller_state"], r["plant"]) for r in recs
+    }
+    assert len(keys) == len(recs) == 3 * len(paper.CONTROLLERS) * 3 * 2 * 2
+    for r in recs:
+        for k in ("gain_margin_db", "phase_margin_deg", "delay_margin_s", "ms", "spectral_radius"):
+            assert k in r
+        assert r["ms"] >= 1.0
+    nominal = next(
+        r for r in recs if r["scenario"] == "paper" and r["controller"] == "rst"
+        and r["axis"] == "phi" and r["plant"] == "design"
+    )  # fmt: skip
+    assert nominal["phase_margin_deg"] == pytest.approx(34.7, abs=0.1)
+    # the robust vehicle is not the design model: its true-plant margins differ
+    rob = {
+        r["plant"]: r for r in recs if r["scenario"] == "robust" and r["controller"] == "rst"
+        and r["axis"] == "theta" and r["controller_state"] == "nominal"
+    }  # fmt: skip
+    assert rob["true"]["ms"] != pytest.approx(rob["design"]["ms"], rel=1e-3)
 
 
 def test_paper_scenario_roll_meets_the_claim(results):
