@@ -160,7 +160,7 @@ def test_markdown_and_csv_written(results):
     md = (out / "metrics.md").read_text()
     assert "## paper" in md and "| F-Hybrid | phi [deg] |" in md
     rows = list(csv.DictReader(open(out / "metrics.csv")))
-    assert len(rows) == 30
+    assert len(rows) == 3 * len(paper.CONTROLLERS) * 5
     series = list(csv.DictReader(open(out / "paper" / "fhybrid.csv")))
     assert abs(float(series[0]["phi_deg"]) - 2.5) < 1e-9
     assert float(series[-1]["t_s"]) == pytest.approx(5.0)
@@ -175,7 +175,10 @@ def test_figures_are_png(tmp_path):
         "fig11_euler.png",
         "fig12_rates.png",
         "fig13_velocity.png",
+        "fig_bode.png",
         "fig_internals.png",
+        "fig_nyquist.png",
+        "fig_polezero.png",
     ]
     for n in names:
         assert (tmp_path / "tracking" / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
