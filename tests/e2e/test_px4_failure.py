@@ -65,7 +65,7 @@ async def test_failure_injection_gps_and_motor(sitl_factory):
             await failure.inject(FailureUnit.SENSOR_AIRSPEED, FailureType.WRONG, 0)
         assert e.value.result.name == "UNSUPPORTED"
 
-        action, telem, _ = await arm_and_take_off(system, 6.0)
+        _, telem, _ = await arm_and_take_off(system, 6.0)
         assert (await telem.health()).is_global_position_ok
         await failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
         gps = await wait_for(telem.gps_info, lambda g: g.fix_type.value < 3, 10, "GPS no fix")

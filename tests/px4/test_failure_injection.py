@@ -23,7 +23,7 @@ def setup():
 
 
 def test_refused_until_enabled_and_unsupported_named(setup):
-    store, sim, inj = setup
+    store, _sim, inj = setup
     assert inj.inject(fi.GYRO, fi.OFF, 0)[0] == fi.DENIED
     store.set("SYS_FAILURE_EN", 1)
     assert inj.inject(fi.BATTERY, fi.OFF, 0)[0] == fi.UNSUPPORTED
