@@ -23,6 +23,7 @@ same result again without running the handler a second time.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -109,8 +110,10 @@ class CommandService:
         self.executed = 0
         self.deduplicated = 0
         self.rate_limited = 0
-        self.limiter = RateLimiter(rate_hz, burst, router.clock)
-        router.on_peer_expired.append(self.forget)
+        # duck-typed routers (tests, tools) may have no wall clock or expiry hooks
+        self.limiter = RateLimiter(rate_hz, burst, getattr(router, "clock", time.perf_counter))
+        if hasattr(router, "on_peer_expired"):
+            router.on_peer_expired.append(self.forget)
 
     def forget(self, peer: Peer) -> None:
         """``peer`` expired: drop its de-duplication entry and its rate-limit bucket."""

@@ -84,7 +84,8 @@ class ParamService:
         self._changed: dict[str, float] = {}  # name -> value before, since the last snapshot
         self._in_flight: dict[int, dict[str, float]] = {}  # snapshot -> {name: value before}
         self._stored = dict(store.values)  # values of the newest durable snapshot
-        router.on_peer_expired.append(self._forget)
+        if hasattr(router, "on_peer_expired"):
+            router.on_peer_expired.append(self._forget)
 
     def _forget(self, peer: Peer) -> None:
         self._queues.pop(peer, None)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -156,9 +157,12 @@ class TelemetryService:
             MSG_ID_PROTOCOL_VERSION: lambda: [ProtocolVersionMessage()],
         }
         self.stream_changes = RateLimiter(
-            STREAM_CHANGE_RATE_HZ, 2 * STREAM_CHANGE_RATE_HZ, router.clock
+            STREAM_CHANGE_RATE_HZ,
+            2 * STREAM_CHANGE_RATE_HZ,
+            getattr(router, "clock", time.perf_counter),
         )
-        router.on_peer_expired.append(self.stream_changes.forget)
+        if hasattr(router, "on_peer_expired"):
+            router.on_peer_expired.append(self.stream_changes.forget)
         c = commands
         c.register(M.MAV_CMD_SET_MESSAGE_INTERVAL, self._cmd_set_interval)
         c.register(M.MAV_CMD_GET_MESSAGE_INTERVAL, self._cmd_get_interval)

@@ -266,3 +266,11 @@ def sitl_factory(tmp_path: Path) -> Iterator:
 def sitl(sitl_factory) -> SitlProcess:
     """One emulator in real time with default settings."""
     return sitl_factory()
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Every end-to-end test starts a real emulator (seconds each): all are ``slow``, so
+    ``pytest -m "not slow"`` is the quick inner loop."""
+    for item in items:
+        if item.get_closest_marker("e2e") is not None:
+            item.add_marker(pytest.mark.slow)
