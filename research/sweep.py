@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from autopilot.control import ControlDesign, FlightControl, Geometry, Measurement, Setpoint
-from research.paper import CONTROLLERS, INTEGRAL_CAPABLE, LABELS, _Progress, signal_metrics
+from research.paper import CONTROLLERS, INTEGRAL_CAPABLE, LABELS, signal_metrics
 
 AXES = ("phi", "theta", "psi")
 OSC_WINDOW_S = 1.0
@@ -180,6 +180,12 @@ def fly(
 
 def summarise(flight: dict[str, np.ndarray], claim_s: float = 1.5) -> tuple[dict, list[dict]]:
     """Per-vehicle metrics and their summary for one controller."""
+    per = vehicle_records(flight)
+    return summary_of(per, claim_s), per
+
+
+def vehicle_records(flight: dict[str, np.ndarray]) -> list[dict]:
+    """The per-vehicle metrics of one controller's flight (the records of :func:`summarise`)."""
     t = flight["t"]
     e = flight["euler_deg"]
     n = e.shape[1]
@@ -198,6 +204,13 @@ def summarise(flight: dict[str, np.ndarray], claim_s: float = 1.5) -> tuple[dict
             osc = osc or pp > OSC_PP_DEG
         rec["oscillating_at_end"] = bool(osc and not crashed)
         per.append(rec)
+    return per
+
+
+def summary_of(per: list[dict], claim_s: float = 1.5) -> dict:
+    """The summary of one controller's per-vehicle records (all vehicles, in order), so a
+    campaign run in chunks (research.campaign) summarises exactly as one batch does."""
+    n = len(per)
     ok = [r for r in per if not r["crashed"]]
     summ: dict = {"n": n, "crashed": n - len(ok)}
     summ["oscillating_at_end"] = sum(r["oscillating_at_end"] for r in ok)
@@ -225,7 +238,7 @@ def summarise(flight: dict[str, np.ndarray], claim_s: float = 1.5) -> tuple[dict
             else None,
             "pp_end_max_deg": float(np.max([r[ax]["pp_end_deg"] for r in ok])) if ok else None,
         }
-    return summ, per
+    return summ
 
 
 def run_vehicle(
@@ -359,6 +372,91 @@ def report_markdown(
     return "\n".join(lines) + "\n"
 
 
+EXECUTION_OPTIONS = {"--workers": 1, "--scheduler": 1, "--chunk": 1}
+"""Options that say where a campaign runs, not what it computes (left out of the recorded
+command, so sweep.json is the same on one worker, two, or a cluster)."""
+
+
+def _campaign_options(ap: argparse.ArgumentParser) -> None:
+    """The execution and design options (research.campaign)."""
+    from research.campaign import DEFAULT_CHUNK
+
+    ap.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local Dask worker processes (default: one per core; 0 = run in this process)",
+    )
+    ap.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="tcp://HOST:8786",
+        help="run on an existing Dask cluster instead of local workers",
+    )
+    ap.add_argument(
+        "--chunk",
+        type=int,
+        default=DEFAULT_CHUNK,
+        help=f"vehicles per task (default {DEFAULT_CHUNK}; results do not depend on it)",
+    )
+    ap.add_argument(
+        "--lhs",
+        action="append",
+        default=[],
+        metavar="FIELD=LO:HI",
+        help="Latin-hypercube factor over a SimParams field, e.g. mass_kg=0.8:1.2 or "
+        "motor.resistance_ohm=0.1:0.2 (repeatable; replaces that field's random spread)",
+    )
+    ap.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="FIELD=V1,V2,...",
+        help="grid factor over a SimParams field (repeatable; full factorial, --n = its size)",
+    )
+
+
+def _campaign(args, ts: float, ctrls: list[str], dopts: dict):
+    """The research.campaign.Campaign of the command line and its drawn vehicles."""
+    from research import campaign as cp
+
+    factors = tuple(
+        [cp.parse_factor(t, "lhs") for t in args.lhs]
+        + [cp.parse_factor(t, "grid") for t in args.grid]
+    )
+    n = args.n
+    if args.grid:
+        n = math.prod(len(f.levels) for f in factors if f.kind == "grid")
+        if n > 10000:
+            raise cp.CampaignError(f"the grid has {n} points (at most 10000)")
+    camp = cp.Campaign(
+        preset=args.preset,
+        n=n,
+        seed=args.seed,
+        ts_s=ts,
+        duration_s=args.duration,
+        controllers=tuple(ctrls),
+        design_options=dopts,
+        torque_std_nm=args.torque_std,
+        factors=factors,
+    )
+    return camp, cp.draw_vehicles(camp)
+
+
+def _without_execution_options(argv: list[str]) -> list[str]:
+    out, skip = [], 0
+    for a in argv:
+        if skip:
+            skip -= 1
+            continue
+        name = a.split("=", 1)[0]
+        if name in EXECUTION_OPTIONS:
+            skip = 0 if "=" in a else EXECUTION_OPTIONS[name]
+            continue
+        out.append(a)
+    return out
+
+
 def _design_options(items: list[str]) -> dict:
     """``KEY=VALUE`` strings -> ControlDesign fields (numbers, true/false), checked by name."""
     import dataclasses
@@ -424,8 +522,10 @@ def main(argv: list[str] | None = None) -> int:
         "--out",
         type=Path,
         default=None,
-        help="directory for sweep.md and sweep.json (default: print only)",
+        help="directory for sweep.md, sweep.json, vehicles.csv and the finished chunks "
+        "(a rerun into it resumes; default: print only)",
     )
+    _campaign_options(ap)
     args = ap.parse_args(argv)
     if args.n < 1 or args.n > 10000:
         ap.error("--n must be in 1..10000")
@@ -445,31 +545,36 @@ def main(argv: list[str] | None = None) -> int:
         dopts["integral"] = True
     t0 = time.perf_counter()
     spread = Spread(torque_std_nm=args.torque_std)
-    base, params, euler0, torque, draws = draw(args.preset, args.n, args.seed, spread)
-    prog = _Progress(len(ctrls), sys.stderr)
-    summaries, vehicles = {}, {}
-    for c in ctrls:
-        try:
-            flight = fly(
-                c,
-                base,
-                params,
-                euler0,
-                torque,
-                ts,
-                args.duration,
-                0.005,
-                progress=lambda f, lb=c: prog.update(f"{lb} x {args.n}", f),
-                design_options=dopts,
-            )
-        except ValueError as exc:
-            print(f"trirotor-sweep: {exc}", file=sys.stderr)
-            return 2
-        prog.step_done()
-        summaries[c], vehicles[c] = summarise(flight)
-    prog.close(f"{args.n} vehicles x {len(ctrls)} controllers in {time.perf_counter() - t0:.1f} s")
-    cmd = "trirotor-sweep " + " ".join(argv if argv is not None else sys.argv[1:])
-    md = report_markdown(args.preset, args.n, args.seed, ts, summaries, spread, dopts, cmd)
+    from research import campaign as cp
+
+    try:
+        camp, fleet = _campaign(args, ts, ctrls, dopts)
+        vehicles = cp.run(
+            camp,
+            fleet,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            chunk_size=args.chunk,
+            out=args.out,
+        )
+    except cp.CampaignError as exc:
+        ap.error(str(exc))
+    except ValueError as exc:
+        print(f"trirotor-sweep: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"trirotor-sweep: {exc}", file=sys.stderr)
+        return 1
+    summaries = {c: summary_of(vehicles[c]) for c in ctrls}
+    draws, euler0, torque = fleet.draws, fleet.euler0, fleet.torque
+    print(
+        f"{camp.n} vehicles x {len(ctrls)} controllers in {time.perf_counter() - t0:.1f} s",
+        file=sys.stderr,
+    )
+    cmd = "trirotor-sweep " + " ".join(
+        _without_execution_options(argv if argv is not None else sys.argv[1:])
+    )
+    md = report_markdown(args.preset, camp.n, args.seed, ts, summaries, spread, dopts, cmd)
     print(md)
     if args.out is not None:
         try:
@@ -477,7 +582,7 @@ def main(argv: list[str] | None = None) -> int:
             (args.out / "sweep.md").write_text(md)
             payload = {
                 "preset": args.preset,
-                "n": args.n,
+                "n": camp.n,
                 "seed": args.seed,
                 "ts_s": ts,
                 "design_options": dopts,
@@ -488,10 +593,13 @@ def main(argv: list[str] | None = None) -> int:
                 "euler0_rad": euler0.tolist(),
                 "torque_nm": torque.tolist(),
             }
+            if camp.factors:
+                payload["design"] = fleet.design
             (args.out / "sweep.json").write_text(json.dumps(payload, indent=1))
+            cp.write_table(args.out / "vehicles.csv", fleet, vehicles)
             write_settling_figure(
                 vehicles,
-                f"{args.n} vehicles around the {args.preset} preset, seed {args.seed}, Ts {ts} s, "
+                f"{camp.n} vehicles around the {args.preset} preset, seed {args.seed}, Ts {ts} s, "
                 f"torque std {args.torque_std} N m" + (", integral" if args.integral else ""),
                 args.out / "settling.png",
             )
