@@ -1118,7 +1118,7 @@ def write_linear(outdir: Path) -> list[dict]:
 
 ABLATIONS: tuple[tuple[str, str, str, dict], ...] = (
     ("F-Hybrid (as reported)", "fhybrid", "", {}),
-    ("RST alone (no adaptation)", "fhybrid", "", {"design_overrides": {"adapt_gain": 1e-9}}),
+    ("fixed RST (no adaptation)", "rst", "", {}),
     ("RST + MIT, no fuzzy layer", "fhybrid", "", {"design_overrides": {"fuzzy": "off"}}),
     ("F-Hybrid, MIT gain g0 = 5", "fhybrid", "", {"design_overrides": {"adapt_gain": 5.0}}),
     (
@@ -1136,8 +1136,33 @@ ABLATIONS: tuple[tuple[str, str, str, dict], ...] = (
         {"flight_options": {"tail_gyro_yaw": True}},
     ),
     ("F-Hybrid, yaw designed on tau_m", "fhybrid", "", {"design_overrides": {"tau_yaw_s": None}}),
-    ("adaptive RST (as reported, P0 = 100 I)", "arst", "", {}),
-    ("adaptive RST, P0 = 0.01 I", "arst", "", {"design_overrides": {"rls_p0": 0.01}}),
+    (
+        "F-Hybrid, Eqs (17)-(19) literal (fuzzy gains on added PID terms)",
+        "fhybrid",
+        "",
+        {"design_overrides": {"fuzzy": "terms"}},
+    ),
+    ("F-Hybrid, integral action", "fhybrid", "", {"design_overrides": {"integral": True}}),
+    ("fixed RST, integral action", "rst", "", {"design_overrides": {"integral": True}}),
+    ("adaptive RST (P0 from the uncertainty set)", "arst", "", {}),
+    (
+        "adaptive RST, P0 = 100 I (CONTROL_SPEC)",
+        "arst",
+        "",
+        {"design_overrides": {"rls_prior": "scalar", "rls_p0": 100.0}},
+    ),
+    (
+        "adaptive RST, P0 = 1 I",
+        "arst",
+        "",
+        {"design_overrides": {"rls_prior": "scalar", "rls_p0": 1.0}},
+    ),
+    (
+        "adaptive RST, P0 = 0.01 I",
+        "arst",
+        "",
+        {"design_overrides": {"rls_prior": "scalar", "rls_p0": 0.01}},
+    ),
     (
         "adaptive RST, structured (A fixed)",
         "arst",

@@ -104,9 +104,9 @@ class FHybridController(_ChannelBank):
     adaptation rates (CONTROL_SPEC §2). The projection keeps each coefficient within
     ``adapt_band`` of nominal (t1, nominally 0, within ``adapt_band * |t0|``) and refuses any
     step after which the design closed loop has a root outside ``design.radius`` (and, with
-    ``design.adapt_robust``, any step that leaves a vertex plant's closed loop less stable than
-    the nominal design leaves it). ``design.adapt_leak`` and ``design.adapt_dead_zone`` are
-    the sigma-modification and the dead zone (docs/CONTROL.md, robust adaptation).
+    ``design.adapt_robust``, any step after which a vertex plant's closed loop decays slower
+    than the nominal design's slowest vertex loop). ``design.adapt_leak`` and
+    ``design.adapt_dead_zone`` are the sigma-modification and the dead zone (docs/CONTROL.md).
     """
 
     name = "fhybrid"
@@ -145,11 +145,22 @@ class FHybridController(_ChannelBank):
                 cp[c, K.FH_W : K.FH_W + npar] = scale**2
             else:
                 cp[c, K.FH_W : K.FH_W + npar] = 1.0
+            if design.fuzzy == "terms":
+                from autopilot.control.pid import pid_gains
+
+                g = pid_gains(design)
+                k1 = g.angle_p * g.rate_p
+                cp[c, K.FH_TERMS] = 1.0
+                cp[c, K.FH_KP] = k1 / ch.gain_k
+                cp[c, K.FH_KI] = k1 * design.poles_rad_s[0] / 4.0 / ch.gain_k
+                cp[c, K.FH_KD] = g.rate_p / ch.gain_k
             cp[c, K.FH_LEAK] = design.adapt_leak
-            cp[c, K.FH_DZ] = design.adapt_dead_zone
+            cp[c, K.FH_DZ] = (
+                design.adapt_dead_zone_alt_m if ch.name == "h" else design.adapt_dead_zone
+            )
             if design.adapt_robust:
                 kept = []
-                worst = design.radius
+                worst = _spectral_radius(ch.A, ch.B, ch.R, ch.S)
                 for A, B in _vertex_plants(design, ch):
                     rho = _spectral_radius(A, B, ch.R, ch.S)
                     if rho < 1.0:  # a vertex the nominal design itself loses is not a guard
@@ -160,8 +171,8 @@ class FHybridController(_ChannelBank):
                     cp[c, o : o + 3] = A[1:]
                     cp[c, o + 3 : o + 6] = B
                 cp[c, K.FH_NV] = float(len(kept))
-                # adaptation may not leave any vertex less stable than the nominal design
-                # leaves the worst one (nor than the design radius)
+                # adaptation may not make any vertex's closed loop decay slower than the
+                # nominal design's slowest vertex decays (the worst case may not get worse)
                 cp[c, K.FH_VRAD] = min(worst + 1e-9, 1.0)
                 self.vertex_radius[c] = cp[c, K.FH_VRAD]
         self._cp = cp
@@ -176,7 +187,7 @@ class FHybridController(_ChannelBank):
             design.ts_s,
             design.adapt_norm,
             design.radius,
-            design.fuzzy == "rates",
+            design.fuzzy in ("rates", "terms"),
         )
         self.frozen = False
         self._gain = self._base_gain()
@@ -283,6 +294,15 @@ class ARSTController(_ChannelBank):
             cp[c, K.AR_AFIX : K.AR_AFIX + 3] = ch.A[1:]
             cp[c, K.AR_WRAP] = 1.0 if ch.name == "psi" else 0.0
             cp[c, K.AR_RECENTRE] = RECENTRE[ch.name]
+        # The RLS prior (see ControlDesign.rls_prior): the spread of each coefficient over
+        # the uncertainty set's vertex plants, or CONTROL_SPEC's scalar.
+        self._p0_diag = np.full((n, 6), float(design.rls_p0))
+        if design.rls_prior == "uncertainty":
+            for c, ch in enumerate(design.channels):
+                nom = np.r_[ch.A[1:], ch.B]
+                dev = [np.abs(np.r_[A[1:], B] - nom) for A, B in _vertex_plants(design, ch)]
+                sig = np.max(dev, axis=0)
+                self._p0_diag[c] = np.maximum(sig, 1e-12 * np.abs(nom).max()) ** 2
         self._cp = cp
         self._x = np.zeros((n, K.AX_NX))
         self._u = np.zeros(n)
@@ -302,7 +322,7 @@ class ARSTController(_ChannelBank):
         p0 = np.zeros((6, 6))
         first = 3 if self.design.rls_structured else 0
         for i in range(first, 6):
-            p0[i, i] = self.design.rls_p0
+            p0[i, i] = self._p0_diag[c, i]
         row[K.AX_P : K.AX_P + 36] = p0.ravel()
         row[K.AX_RS : K.AX_RS + 7] = ch.theta
         org = y0 if ORIGIN_AT_RESET[ch.name] else 0.0

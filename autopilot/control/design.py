@@ -159,8 +159,10 @@ class ControlDesign:
     """sigma-modification (Ioannou & Sun): leakage of theta toward the nominal design at this
     rate [1/s]; 0 = off (CONTROL_SPEC's plain MIT)."""
     adapt_dead_zone: float = 0.0
-    """Dead zone on the model-following error |y - ym| [rad for attitude, m for altitude]:
-    no adaptation while the error is within it; 0 = off."""
+    """Dead zone on the model-following error |y - ym| of the attitude channels [rad]: no
+    adaptation while the error is within it; 0 = off."""
+    adapt_dead_zone_alt_m: float = 0.0
+    """The same for the altitude channel [m]."""
     adapt_robust: bool = False
     """Robust projection: refuse a step unless the closed loop is also stable with every
     vertex plant of the uncertainty set (gain x robust_gain_range, lag x robust_lag_range),
@@ -170,10 +172,18 @@ class ControlDesign:
     x[0.8, 1.2]: the Monte-Carlo spread)."""
     robust_lag_range: tuple[float, float] = (0.5, 2.0)
     """Actuator-lag factors of the vertex plants (rotor lag x[0.5, 2]: the Monte-Carlo spread)."""
-    fuzzy: Literal["rates", "off"] = "rates"
-    """"rates": G_R, G_S, G_T scale the adaptation rates (CONTROL_SPEC §2); "off": plain MIT."""
+    fuzzy: Literal["rates", "off", "terms"] = "rates"
+    """"rates": G_R, G_S, G_T scale the adaptation rates (CONTROL_SPEC §2); "off": plain MIT;
+    "terms": the literal Eqs (17)-(19) ablation, the gains also multiply P, I and D terms of
+    e = uc - y added to the RST law (gains of autopilot.control.pid.pid_gains, as an angle
+    PID: kp = k1, ki = k1 p/4, kd = k2, times 1/K), on top of the rate scaling."""
     # Adaptive RST baseline (ref [20] as an indirect STR)
     rls_forgetting: float = 0.99
+    rls_prior: Literal["uncertainty", "scalar"] = "uncertainty"
+    """RLS prior covariance P0. "uncertainty" (the stated principle): P0 = diag(sigma_i^2) with
+    sigma_i the largest deviation of coefficient i of (A, B) over the vertex plants of the
+    stated uncertainty set (robust_gain_range x robust_lag_range), i.e. the prior says what
+    the designer knows; "scalar": P0 = rls_p0 I (CONTROL_SPEC §3's 100 I)."""
     rls_p0: float = 100.0
     rls_dead_zone: float = 1e-7
     rls_trace_max: float = 1e4
@@ -193,18 +203,24 @@ class ControlDesign:
             raise DesignError(f"adapt_gain must be in (0, 50], got {self.adapt_gain!r}")
         if not (0.0 < self.rls_forgetting <= 1.0):
             raise DesignError(f"rls_forgetting must be in (0, 1], got {self.rls_forgetting!r}")
+        if self.rls_prior not in ("uncertainty", "scalar"):
+            raise DesignError(
+                f"rls_prior must be 'uncertainty' or 'scalar', got {self.rls_prior!r}"
+            )
         if not (0.0 < self.adapt_band < 1.0):
             raise DesignError(f"adapt_band must be in (0, 1), got {self.adapt_band!r}")
         if self.adapt_metric not in ("plain", "relative"):
             raise DesignError(
                 f"adapt_metric must be 'plain' or 'relative', got {self.adapt_metric!r}"
             )
-        if self.fuzzy not in ("rates", "off"):
-            raise DesignError(f"fuzzy must be 'rates' or 'off', got {self.fuzzy!r}")
+        if self.fuzzy not in ("rates", "off", "terms"):
+            raise DesignError(f"fuzzy must be 'rates', 'off' or 'terms', got {self.fuzzy!r}")
         if not (math.isfinite(self.adapt_leak) and self.adapt_leak >= 0.0):
             raise DesignError(f"adapt_leak must be >= 0, got {self.adapt_leak!r}")
-        if not (math.isfinite(self.adapt_dead_zone) and self.adapt_dead_zone >= 0.0):
-            raise DesignError(f"adapt_dead_zone must be >= 0, got {self.adapt_dead_zone!r}")
+        for nm in ("adapt_dead_zone", "adapt_dead_zone_alt_m"):
+            v = getattr(self, nm)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise DesignError(f"{nm} must be >= 0, got {v!r}")
         for nm in ("robust_gain_range", "robust_lag_range"):
             lo, hi = getattr(self, nm)
             if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= 1.0 <= hi):

@@ -44,7 +44,11 @@ FH_DZ = 52  # dead zone on |e| = |y - ym| [rad or m] (0 = off)
 FH_NV = 53  # number of vertex plants checked by the projection (0 = design model only)
 FH_VRAD = 54  # stability radius required of the vertex closed loops
 FH_VA = 55  # vertex plants: a1 a2 a3 b0 b1 b2 each (6 * NV)
-FH_NCP = FH_VA + 6 * NV
+FH_TERMS = FH_VA + 6 * NV  # 1.0: the literal Eqs (17)-(19) ablation (fuzzy-scaled PID terms)
+FH_KP = FH_TERMS + 1  # their gains in channel-input units: kp [per rad], ki, kd
+FH_KI = FH_TERMS + 2
+FH_KD = FH_TERMS + 3
+FH_NCP = FH_TERMS + 4
 
 # ---- F-Hybrid state (per channel row) ----
 FX_TH = 0  # theta in use (NTH)
@@ -63,7 +67,8 @@ FX_YM = FX_E + 1  # last reference-model output
 FX_REJ = FX_E + 2  # number of updates refused by the projection
 FX_U = FX_E + 3  # last control output
 FX_ORG = FX_E + 4  # channel origin: y, uc enter the loop as deviations from it (yaw, altitude)
-FX_NX = FX_E + 5
+FX_SUME = FX_E + 5  # sum of (uc - y) Ts for the Eqs (17)-(19) ablation
+FX_NX = FX_E + 6
 
 G_NOMINAL = (2.0 / 3.0, 0.5, 0.5)
 """Supervisor output at e = de = 0 (interpretation A): the rates are scaled by G/G_NOMINAL."""
@@ -286,6 +291,19 @@ def fhybrid_step(
             u += tv[j] * uc4[j]
         for j in range(n + 1):
             u -= sv[j] * yv4[j]
+
+        # The paper's Eqs (17)-(19) read literally (an ablation, off by default): the fuzzy
+        # gains multiply PID-like terms of e = uc - y added to the RST law, each normalised
+        # to its value at e = de = 0, with this step's (delayed) gains.
+        if cp[c, FH_TERMS] > 0.5:
+            et = ucv - yv
+            de_t = (et - (x[c, FX_CH] - x[c, FX_YH])) / ts
+            x[c, FX_SUME] += et * ts
+            u += (
+                cp[c, FH_KP] * x[c, FX_G] / G_NOMINAL[0] * et
+                + cp[c, FH_KI] * x[c, FX_G + 1] / G_NOMINAL[1] * x[c, FX_SUME]
+                + cp[c, FH_KD] * x[c, FX_G + 2] / G_NOMINAL[2] * de_t
+            )
 
         # Sensitivity filters: drive of each parameter at k (known before u(k) is fed back).
         uh1 = x[c, FX_UH]

@@ -237,7 +237,7 @@ def test_unknown_controller_name():
 @pytest.mark.parametrize("structured", [False, True])
 def test_rls_converges_on_known_plant(structured):
     # dead zone off: with it the estimates stop once the prediction error is < 1e-7
-    d = design(0.2, rls_structured=structured, rls_dead_zone=0.0)
+    d = design(0.2, rls_structured=structured, rls_dead_zone=0.0, rls_prior="scalar")
     true_gain = (0.7, 1.3, 0.8, 1.2)
     tau = 0.03
     plant = mismatched_plant(d, true_gain, tau, np.zeros(4))
@@ -331,3 +331,20 @@ def test_tracked_step_reaches_the_setpoint_on_a_mismatched_plant():
         y = plant.output()
         plant.push(y, ctrl.step(y, np.array([target, 0, 0, 0])).copy())
     assert plant.output()[0] == pytest.approx(target, rel=1e-3)
+
+
+def test_rls_prior_is_the_uncertainty_sets_spread():
+    """P0 = diag(sigma^2), sigma_i = the largest deviation of coefficient i over the vertex plants
+    (gain x[0.7, 1.45], lag x[0.5, 2]); the scalar P0 = 100 I is CONTROL_SPEC's option."""
+    from autopilot.control.controllers import _vertex_plants
+
+    d = design(0.01)
+    ctrl = make_controller("arst", d)
+    ch = d.channels[1]
+    nom = np.r_[ch.A[1:], ch.B]
+    sig = np.max([np.abs(np.r_[A[1:], B] - nom) for A, B in _vertex_plants(d, ch)], axis=0)
+    p = ctrl._x[1, 6:42].reshape(6, 6)
+    np.testing.assert_allclose(np.diag(p), sig**2, rtol=1e-12)
+    assert sig[3] >= 0.45 * ch.B[0] * (1 - 1e-9)  # at least the gain spread (lag adds more)
+    scalar = make_controller("arst", design(0.01, rls_prior="scalar"))
+    np.testing.assert_array_equal(np.diag(scalar._x[1, 6:42].reshape(6, 6)), np.full(6, 100.0))
