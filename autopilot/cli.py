@@ -62,7 +62,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="home position, degrees and m AMSL (default 47.397742,8.545594,488: PX4 SITL's)",
     )
     a("--preset", choices=("paper", "realistic"), help="vehicle parameters (default realistic)")
-    a("--controller", choices=("fhybrid", "arst"), help="attitude controller (default fhybrid)")
+    a(
+        "--controller",
+        choices=("fhybrid", "arst", "rst", "pid"),  # autopilot.config.CONTROLLERS
+        help="attitude controller: fhybrid (default), arst (adaptive RST), rst (fixed RST), "
+        "pid (cascaded PID)",
+    )
     a("--params", metavar="FILE", help="persist parameters here (TOML, written atomically)")
     a(
         "--log",

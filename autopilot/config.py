@@ -18,7 +18,8 @@ from autopilot.mavlink.link import LinkSpec, parse_serial, parse_udp
 
 DEFAULT_OUTS = ("udp:127.0.0.1:14550", "udp:127.0.0.1:14540")
 PRESETS = ("paper", "realistic")
-CONTROLLERS = ("fhybrid", "arst")
+CONTROLLERS = ("fhybrid", "arst", "rst", "pid")
+"""In CTL_TYPE order (autopilot.control.controllers.CONTROLLER_NAMES; a test checks they agree)."""
 
 
 class ConfigError(ValueError):

@@ -82,11 +82,11 @@ DEFAULT_DEFS: tuple[ParamDef, ...] = (
         "CTL_TYPE",
         0,
         0,
-        1,
+        3,
         "",
         "Attitude/altitude controller (applied when disarmed)",
         True,
-        ((0, "fhybrid"), (1, "arst")),
+        ((0, "fhybrid"), (1, "arst"), (2, "rst"), (3, "pid")),
     ),
     _p(
         "CTL_RATE_HZ",

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from autopilot.config import Config
+from autopilot.config import CONTROLLERS, Config
 from autopilot.core import FlightMode, Severity
 from autopilot.mavlink.codec import M
 from autopilot.mavlink.link import LinkError, open_link
@@ -80,7 +80,7 @@ class Runtime:
                 raise StartupError(f"config [params]: {reason}")
             self.store.values[name] = float(value)
         if cfg.controller != "fhybrid":
-            self.store.values["CTL_TYPE"] = 1.0
+            self.store.values["CTL_TYPE"] = float(CONTROLLERS.index(cfg.controller))
         if cfg.params_path is not None:
             try:
                 for w in self.store.load(cfg.params_path):

@@ -19,6 +19,7 @@ from dataclasses import replace
 import numpy as np
 
 from autopilot.control import (
+    CONTROLLER_NAMES,
     ControlDesign,
     DesignError,
     FlightControl,
@@ -119,7 +120,7 @@ class Vehicle:
         the old one on failure."""
         s = self.store
         ts = self.ts_s
-        name = ("fhybrid", "arst")[int(s["CTL_TYPE"])]
+        name = CONTROLLER_NAMES[int(s["CTL_TYPE"])]
         try:
             design = ControlDesign.from_sim_params(
                 self.p,

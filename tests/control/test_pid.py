@@ -130,3 +130,15 @@ def test_flight_control_selects_it_and_refuses_bad_input():
     assert ctrl.internals() == before
     with pytest.raises(ValueError):
         PIDController(d, int_limit=-1.0)
+
+
+def test_controller_names_agree_everywhere():
+    """CTL_TYPE's enum, the config's names and the CLI's choices follow CONTROLLER_NAMES."""
+    from autopilot import config
+    from autopilot.control import CONTROLLER_NAMES
+    from autopilot.parameters import DEFAULT_DEFS
+
+    assert config.CONTROLLERS == CONTROLLER_NAMES
+    ctl = next(p for p in DEFAULT_DEFS if p.name == "CTL_TYPE")
+    assert tuple(n for _, n in ctl.choices) == CONTROLLER_NAMES
+    assert ctl.max == len(CONTROLLER_NAMES) - 1
