@@ -13,7 +13,7 @@ from pathlib import Path
 
 from autopilot.flight_log import LOG_PERIOD_S, FlightLogger, default_log_dir
 from autopilot.mavlink.codec import M
-from autopilot.mavlink.commands import DENIED, Command, Result
+from autopilot.mavlink.commands import ACCEPTED, DENIED, FAILED, UNSUPPORTED, Command, Result
 from autopilot.mavlink.log_files import LogFileService
 
 SEA_LEVEL_PA = 101325.0
@@ -39,6 +39,7 @@ class Px4Services:
         self.failures = FailureInjector(rt.sim, rt.store, seed=cfg.seed)
         self.failures.install()
         rt.commands.register(M.MAV_CMD_INJECT_FAILURE, self._cmd_inject_failure)
+        rt.commands.register(M.MAV_CMD_PREFLIGHT_STORAGE, self._cmd_storage)
 
     # -- runtime hooks -------------------------------------------------------------------------
     def schedule(self, scheduler) -> None:
@@ -63,6 +64,77 @@ class Px4Services:
             self.rt.notify(M.MAV_SEVERITY_WARNING, text)  # every client and the log see it
             return Result(result)
         return Result(result, text=text)
+
+    def _cmd_storage(self, cmd: Command, peer) -> Result:
+        """PREFLIGHT_STORAGE p1: 0 read the --params file again, 1 write it now, 2 / 4 reset
+        every parameter to its default (and write), 3 (sensor calibration) has nothing to
+        reset here. p2 (mission storage) is ignored as PX4 does: missions are kept in memory."""
+        store = self.rt.store
+        if not cmd.given(1) or cmd.p(1) not in (0.0, 1.0, 2.0, 3.0, 4.0):
+            return Result(
+                DENIED,
+                text="PREFLIGHT_STORAGE: param1 must be 0 (read), 1 (write), "
+                "2 or 4 (reset to defaults)",
+            )
+        action = int(cmd.p(1))
+        if action == 3:
+            return Result(UNSUPPORTED, text="PREFLIGHT_STORAGE: no sensor calibration to reset")
+        if action != 1 and self.rt.vehicle.armed:
+            return Result(DENIED, text="parameters cannot be reloaded or reset while armed")
+        path = store.path
+        if action in (0, 1) and path is None:
+            return Result(
+                DENIED, text="PREFLIGHT_STORAGE: no --params FILE, parameters live in memory"
+            )
+        from autopilot.parameters import ParamsError, ParamStore
+
+        if action == 1:
+            try:
+                store.save()
+            except (OSError, ParamsError) as exc:
+                return Result(FAILED, text=f"parameters not saved: {exc}"[:150])
+            return Result(ACCEPTED, text=f"parameters written to {path}"[:150])
+        if action == 0:
+            fresh = ParamStore(defs=store.defs)
+            try:
+                warnings = fresh.load(path)
+            except ParamsError as exc:
+                return Result(FAILED, text=f"parameters not read: {exc}"[:150])
+            target = fresh.values
+            for w in warnings:
+                self.rt.log(f"warning: {w}")
+        else:
+            target = {d.name: d.default for d in store.defs}
+        refused = []
+        changed = []
+        for d in store.defs:
+            new = target[d.name]
+            if store.values[d.name] == new:
+                continue
+            reason = store.set(d.name, new)
+            if reason is None:
+                changed.append(d.name)
+            else:
+                refused.append(reason)
+        try:
+            if action != 0:
+                store.save()
+        except (OSError, ParamsError) as exc:
+            return Result(FAILED, text=f"parameters not saved: {exc}"[:150])
+        for name in changed:  # every client's cache follows (as after a PARAM_SET)
+            i = store.index_of(name)
+            self.rt.router.send(
+                M.MAVLink_param_value_message(
+                    name.encode(), store.values[name], M.MAV_PARAM_TYPE_REAL32, len(store), i
+                )
+            )
+        what = ("read from " + str(path), "written to " + str(path), "reset to defaults")[
+            min(action, 2)
+        ]
+        text = f"parameters {what}" + (f" ({len(changed)} changed)" if action != 1 else "")
+        if refused:
+            return Result(FAILED, text=f"{text}; refused: " + "; ".join(refused)[:100])
+        return Result(ACCEPTED, text=text[:150])
 
     # -- logs ----------------------------------------------------------------------------------
     def finished_logs(self) -> list[Path]:
