@@ -29,6 +29,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from autopilot.core import FlightMode
 from autopilot.parameters import ParamStore
 from autopilot.ulog import Topic, UlogWriter
 
@@ -38,18 +39,18 @@ INTERNALS_EVERY = 5  # fhybrid_status at 10 Hz: FlightControl.internals() builds
 
 # PX4 vehicle_status.nav_state numbers
 NAV_STATE = {
-    "MANUAL": 0,
-    "ALTCTL": 1,
-    "POSCTL": 2,
-    "AUTO.MISSION": 3,
-    "AUTO.LOITER": 4,
-    "AUTO.RTL": 5,
-    "ACRO": 10,
-    "OFFBOARD": 14,
-    "STABILIZED": 15,
-    "AUTO.TAKEOFF": 17,
-    "AUTO.LAND": 18,
-    "AUTO.READY": 4,
+    FlightMode.MANUAL: 0,
+    FlightMode.ALTCTL: 1,
+    FlightMode.POSCTL: 2,
+    FlightMode.AUTO_MISSION: 3,
+    FlightMode.AUTO_LOITER: 4,
+    FlightMode.AUTO_RTL: 5,
+    FlightMode.ACRO: 10,
+    FlightMode.OFFBOARD: 14,
+    FlightMode.STABILIZED: 15,
+    FlightMode.AUTO_TAKEOFF: 17,
+    FlightMode.AUTO_LAND: 18,
+    FlightMode.AUTO_READY: 4,
 }
 
 _NAN = math.nan
@@ -259,7 +260,7 @@ class FlightLogger:
                 t["status"],
                 us,
                 2 if v.armed else 1,
-                NAV_STATE.get(v.mode.name, 0),
+                NAV_STATE.get(v.mode, 0),
                 bool(v.failsafe),
             )
         self._n += 1

@@ -1,7 +1,8 @@
 """Mission items, their validation, and the mission store shared by protocol and navigator.
 
-Pure code (no pymavlink, no clock): the MAVLink mission service (``autopilot/mavlink/mission.py``)
-fills the store after a completed upload, the navigator (``autopilot/navigator.py``) executes it.
+Pure code (no pymavlink, no clock): the MAVLink mission service
+(``autopilot/mavlink/mission.py``) fills the store after a completed upload, the navigator
+(``autopilot/navigation/navigator.py``) runs it.
 The numbers below are the MAVLink enum values (MAV_CMD, MAV_FRAME, MAV_MISSION_RESULT,
 MISSION_STATE); they are spelled out here so the vehicle side needs no pymavlink import.
 
