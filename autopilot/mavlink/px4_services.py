@@ -40,6 +40,15 @@ class Px4Services:
         self.failures.install()
         rt.commands.register(M.MAV_CMD_INJECT_FAILURE, self._cmd_inject_failure)
         rt.commands.register(M.MAV_CMD_PREFLIGHT_STORAGE, self._cmd_storage)
+        # OFFBOARD by position / velocity / acceleration
+        from autopilot.mavlink.offboard_position import PositionTargetService
+        from autopilot.offboard_position import OffboardGuidance
+
+        self.offboard_guidance = OffboardGuidance(rt.store.get)
+        rt.store.on_change("MPC_", lambda n, val: self.offboard_guidance.params_changed())
+        v.offboard_position = self.offboard_guidance
+        self.position_targets = PositionTargetService(rt.router, v)
+        rt.router.services.append(self.position_targets)
 
     # -- runtime hooks -------------------------------------------------------------------------
     def schedule(self, scheduler) -> None:

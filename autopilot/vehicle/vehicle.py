@@ -72,6 +72,9 @@ class Vehicle:
         self.home = home
         self.notify = notify or (lambda sev, text: None)
         self.navigator: NavigatorSeam | None = None  # the runtime sets this
+        # OFFBOARD by position/velocity (issue 14): ``setpoint(vehicle) -> Setpoint`` for a
+        # position target in ``self.offboard``; the runtime sets it
+        self.offboard_position = None
         field_ned = np.asarray(self.p.sensors.mag_field_ned_gauss, dtype=float)
         self.estimator = Estimator(
             self.p.gravity_m_s2, declination_rad=math.atan2(field_ned[1], field_ned[0])
@@ -277,6 +280,8 @@ class Vehicle:
     def _mode_setpoint(self, est: Estimate) -> Setpoint:
         mode = self.mode
         if mode == FlightMode.OFFBOARD and self.offboard is not None:
+            if not isinstance(self.offboard, OffboardTarget) and self.offboard_position is not None:
+                return self.offboard_position.setpoint(self)
             return self.pilot.offboard(
                 self.store.values, self.offboard, est, self.setpoint, self.ts_s
             )
@@ -441,10 +446,10 @@ class Vehicle:
             why = nav.can_enter(mode, self)
             if why:
                 return Outcome(ResultCode.DENIED, f"{mode.label} refused: {why}")
-        if mode == FlightMode.OFFBOARD and not self._offboard_fresh():
-            return Outcome(
-                ResultCode.TEMPORARILY_REJECTED, "OFFBOARD refused: stream setpoints first"
-            )
+        if mode == FlightMode.OFFBOARD:
+            why = self._offboard_refusal()
+            if why:
+                return Outcome(ResultCode.TEMPORARILY_REJECTED, f"OFFBOARD refused: {why}")
         self.failsafe = ""  # the user took over
         self._enter_mode(mode)
         return Outcome(ResultCode.ACCEPTED)
@@ -455,6 +460,26 @@ class Vehicle:
         if self.navigator is not None and self.navigator.handles(mode):
             self.navigator.enter(mode, self)
         self.notify(Severity.INFO, f"mode {mode.label}")
+
+    def _offboard_refusal(self) -> str:
+        """Why OFFBOARD cannot be entered now ('' = it can): PX4's rule, a recent stream of
+        any accepted setpoint, and a position estimate for position/velocity setpoints."""
+        o = self.offboard
+        loss = self.store["COM_OF_LOSS_T"]
+        if o is None:
+            return (
+                "no setpoints received; stream SET_POSITION_TARGET_LOCAL_NED, "
+                "SET_POSITION_TARGET_GLOBAL_INT or SET_ATTITUDE_TARGET first"
+            )
+        if self.time_s - o.time_s > loss:
+            return (
+                f"last setpoint {self.time_s - o.time_s:.1f} s ago (COM_OF_LOSS_T {loss:g} s); "
+                "keep streaming at 2 Hz or more"
+            )
+        needs = getattr(o, "needs_position", None)
+        if needs is not None and needs() and not self.est.position_valid:
+            return f"{o.source} setpoints need a position estimate (no GPS fix)"
+        return ""
 
     def _offboard_fresh(self) -> bool:
         o = self.offboard
