@@ -114,6 +114,34 @@ def bench_batch(n_vehicles: int, n_steps: int, repeats: int) -> float:
     return n_vehicles * n_steps / _median(lambda: b.step(w, a, dt_call), repeats)
 
 
+def _batch_task(n_vehicles: int, n_steps: int, repeats: int) -> list[float]:
+    """On a worker: the wall times [s] of ``repeats`` batch steps of n_vehicles x n_steps."""
+    p = load_params("realistic")
+    t = hover_trim(p)
+    b = BatchSimulation(p, n_vehicles)
+    b.reset((0, 0, -100.0), euler_rad=(t.roll_rad, 0, 0), on_ground=False, motors_at_hover=True)
+    w = np.tile(t.w_rad_s, (n_vehicles, 1))
+    a = np.full(n_vehicles, t.alpha_rad)
+    b.step(w, a, 1e-3)  # warm
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        b.step(w, a, n_steps * 1e-3)
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def bench_batch_workers(client, workers: int, n_vehicles: int, n_steps: int, repeats: int):
+    """Vehicle-steps/s of n_vehicles split over ``workers`` Dask workers, each stepping its
+    share at the same time (the k-th repeats overlap); median over the repeats of the total
+    vehicle-steps over the slowest worker's time."""
+    share = [n_vehicles // workers + (1 if k < n_vehicles % workers else 0) for k in range(workers)]
+    futs = [client.submit(_batch_task, m, n_steps, repeats, pure=False) for m in share if m]
+    times = client.gather(futs)
+    per_rep = [max(ts[r] for ts in times) for r in range(repeats)]
+    return n_vehicles * n_steps / float(np.median(per_rep))
+
+
 _FIRST_STEP = (
     "import time; t0 = time.perf_counter(); "
     "from simulator import Simulation, load_params, hover_trim; "
@@ -138,6 +166,12 @@ def bench_first_step(cache_dir: str | None) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats (about 10 s)")
+    ap.add_argument(
+        "--workers",
+        type=int,
+        default=2,
+        help="also measure the batch on this many Dask worker processes (default 2; 0 = not)",
+    )
     a = ap.parse_args()
     rep = 8 if a.quick else 30
     print(f"physics benchmark (one core; best of {rep})")
@@ -158,6 +192,20 @@ def main() -> None:
             f"  batch N = {n:5d}, fast 1 ms step, 1 worker       : {f:12,.0f} vehicle-steps/s"
             " (median)"
         )
+    if a.workers > 0:
+        from distributed import Client, LocalCluster
+
+        with (
+            LocalCluster(n_workers=a.workers, threads_per_worker=1, dashboard_address=None) as lc,
+            Client(lc) as client,
+        ):
+            for n in (10, 100, 1000, 10000):
+                steps = max(20, 200_000 // n)
+                f = bench_batch_workers(client, a.workers, n, steps, rep)
+                print(
+                    f"  batch N = {n:5d}, fast 1 ms step, {a.workers} workers      : {f:12,.0f}"
+                    " vehicle-steps/s (median)"
+                )
     step_s, truth_s, sens_s = bench_step_call(500, rep)
     print(
         f"  Simulation.step(dt=0.01) from Python (10 substeps): {step_s * 1e6:8.1f} us/call"
