@@ -9,3 +9,4 @@ import os
 # pymavlink chooses its dialect when mavutil is first imported; ask for MAVLink 2 framing before
 # any module of this package imports it.
 os.environ.setdefault("MAVLINK20", "1")
+os.environ.setdefault("MAVLINK_DIALECT", "all")  # gcs_tui.mav: common + ArduPilot + development

@@ -46,6 +46,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--speed", type=float, default=1.0, metavar="X", help="replay speed factor (default 1)"
     )
+    p.add_argument(
+        "--log",
+        metavar="FILE.tlog",
+        help="record every received message to this telemetry log (appends; replay it with "
+        "--replay)",
+    )
     return p
 
 
@@ -65,6 +71,17 @@ def main(argv: list[str] | None = None) -> int:
     if not (5.0 <= args.history <= 3600.0):
         print("trirotor-gcs: --history must lie in 5..3600 s", file=sys.stderr)
         return 2
+    if args.log and args.replay:
+        print("trirotor-gcs: --log records a live link; it cannot be used with --replay",
+              file=sys.stderr)  # fmt: skip
+        return 2
+    if args.log:
+        from pathlib import Path
+
+        folder = Path(args.log).expanduser().parent
+        if not folder.is_dir():
+            print(f"trirotor-gcs: --log: folder {folder} does not exist", file=sys.stderr)
+            return 2
 
     from gcs_tui.app import GcsApp
     from gcs_tui.link import MavClient
@@ -76,9 +93,12 @@ def main(argv: list[str] | None = None) -> int:
     client = None
     error = ""
     try:
-        client = MavClient(spec, store, clock=time.monotonic)
+        client = MavClient(spec, store, clock=time.monotonic, log_path=args.log)
     except LinkOpenError as exc:
         error = exc.strerror or str(exc)
+    except OSError as exc:  # the --log file
+        print(f"trirotor-gcs: --log {args.log}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     if client is not None:
         client.start()
     app = GcsApp(store, client, str(spec), link_error=error)

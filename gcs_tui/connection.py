@@ -17,6 +17,8 @@ from typing import Any
 
 from pymavlink import mavutil
 
+from gcs_tui.mav import DIALECT
+
 DEFAULT_CONNECTION = "udpin:0.0.0.0:14550"
 DEFAULT_BAUD = 57600
 GCS_SYSTEM_ID = 255
@@ -142,6 +144,7 @@ def open_link(spec: ConnectionSpec) -> Any:
             source_system=GCS_SYSTEM_ID,
             source_component=GCS_COMPONENT_ID,
             autoreconnect=False,
+            dialect=DIALECT,
         )
     except OSError as exc:
         raise LinkOpenError(exc.errno or errno.EIO, f"cannot open {spec}: {exc}") from None

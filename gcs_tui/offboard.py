@@ -7,7 +7,7 @@ import threading
 import time
 from typing import TYPE_CHECKING
 
-from gcs_tui.errors import NoVehicleError
+from gcs_tui.errors import NoVehicleError, TransactionError
 
 if TYPE_CHECKING:
     from gcs_tui.link import MavClient
@@ -46,6 +46,7 @@ class OffboardStreamer:
         self.period_s = 1.0 / rate_hz
         self._lock = threading.Lock()
         self._target = (0.0, 0.0, 0.0, 0.5)  # roll, pitch, yaw [deg], thrust 0..1
+        self.has_target = False  # set_target since the vehicle (re)appeared
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.sent = 0
@@ -68,6 +69,16 @@ class OffboardStreamer:
             raise ValueError("roll/pitch within +-45 deg, thrust within 0..1")
         with self._lock:
             self._target = (roll, pitch, ((yaw + 180.0) % 360.0) - 180.0, thrust)
+            self.has_target = True
+
+    def forget_target(self, reason: str) -> None:
+        """Stop and drop the target: it belonged to a vehicle state that is gone (a restart,
+        a lost link). The next start needs a new one, taken from the vehicle as it is now."""
+        if self.running:
+            self.stop(reason)
+        with self._lock:
+            self._target = (0.0, 0.0, 0.0, 0.5)
+            self.has_target = False
 
     def target(self) -> tuple[float, float, float, float]:
         with self._lock:
@@ -77,6 +88,8 @@ class OffboardStreamer:
         if self.running:
             return
         self.client.target()  # NoVehicleError now rather than a silent thread
+        if not self.has_target:
+            raise TransactionError("no offboard setpoint yet: set one from the vehicle's attitude")
         self._stop.clear()
         self.stop_reason = ""
         self._started_at = time.monotonic()

@@ -14,7 +14,7 @@ import threading
 import time
 from pathlib import Path
 
-from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+from gcs_tui.mav import mavlink2
 
 from gcs_tui.store import TelemetryStore
 

@@ -17,25 +17,23 @@ from typing import Any
 import numpy as np
 
 from gcs_tui.commands import command_name
+from gcs_tui.mav import (
+    MAV_COMP_ID_AUTOPILOT1,
+    MAV_MODE_FLAG_SAFETY_ARMED,
+    MAV_SYS_STATUS_PREARM_CHECK,
+    MAV_TYPE_GCS,
+    MavResult,
+    Severity,
+    result_name,
+    severity_name,
+)
 from gcs_tui.modes import decode_mode
-
-MAV_COMP_ID_AUTOPILOT1 = 1
-MAV_TYPE_GCS = 6
-MAV_SYS_STATUS_PREARM_CHECK = 0x10000000
-MAV_MODE_FLAG_SAFETY_ARMED = 128
 
 LANDED_STATES = {0: "unknown", 1: "on ground", 2: "in air", 3: "taking off", 4: "landing"}
 GPS_FIX = {0: "no GPS", 1: "no fix", 2: "2D", 3: "3D", 4: "DGPS", 5: "RTK float", 6: "RTK fixed"}
-SEVERITY_NAMES = ("EMERG", "ALERT", "CRIT", "ERROR", "WARN", "NOTICE", "INFO", "DEBUG")
-MAV_RESULT = {
-    0: "ACCEPTED",
-    1: "TEMPORARILY_REJECTED",
-    2: "DENIED",
-    3: "UNSUPPORTED",
-    4: "FAILED",
-    5: "IN_PROGRESS",
-    6: "CANCELLED",
-}
+SEVERITY_NAMES = tuple(severity_name(i) for i in range(8))
+REBOOT_BACKSTEP_MS = 2000  # time_boot_ms this far behind the last value: the vehicle restarted
+TRAIL_MIN_STEP_M = 0.5  # the map's trail keeps a point when the vehicle moved this far
 PLOT_RATE_HZ = 50.0  # plot series keep at most this many samples per second
 PREARM_WORDS = ("prearm", "pre-arm", "preflight", "arming denied", "arm denied", "not ready")
 
@@ -87,7 +85,7 @@ class LogLine:
 
     seq: int
     t_s: float
-    severity: int
+    severity: Severity
     text: str
     source: str  # "vehicle" (STATUSTEXT), "ack" (COMMAND_ACK) or "gcs" (this program)
 
@@ -100,6 +98,17 @@ class ParamEntry:
     value: float
     type: int
     index: int
+
+
+@dataclass(frozen=True)
+class AvailableMode:
+    """One AVAILABLE_MODES entry: what the vehicle says it can fly."""
+
+    index: int
+    name: str
+    standard_mode: int
+    custom_mode: int
+    properties: int
 
 
 @dataclass(frozen=True)
@@ -163,6 +172,17 @@ class VehicleView:
     param_count: int | None = None
     params_received: int = 0
     internals: dict[str, float] = field(default_factory=dict)
+    boot_epoch: int = 0  # bumps when the vehicle restarted (time_boot_ms went back)
+    link_epoch: int = 0  # bumps when the vehicle's heartbeat came back after LINK LOST
+    armed_since_s: float | None = None  # when the vehicle armed (this program's clock)
+    flight_time_s: float = 0.0  # armed time of the current (or last) flight
+    available_modes: tuple[AvailableMode, ...] = ()  # from AVAILABLE_MODES, when complete
+    mission_speed_m_s: float | None = None
+
+    @property
+    def stale(self) -> bool:
+        """The link was up and is lost: every number shown is old."""
+        return self.ever_connected and not self.connected
 
 
 def quaternion_to_euler_deg(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
@@ -228,6 +248,14 @@ class TelemetryStore:
         self._type_counts: dict[str, int] = {}
         self._have_vfr = False
         self._have_global = False
+        self._boot_ms: int | None = None  # the vehicle's latest time_boot_ms
+        self._lost_link = False  # LINK LOST was noticed (view() with an old heartbeat)
+        self._modes: dict[int, AvailableMode] = {}
+        self._modes_total = 0
+        self._trail: deque[tuple[float, float]] = deque(maxlen=4000)  # (lat, lon)
+        self._quiet_acks: dict[int, int] = {}  # command -> waiting transactions
+        self._held: list[LogLine] = []  # vehicle warnings held while a command waits
+        self._meta: dict[str, Any] = {}  # parameter name -> ParamMeta (vehicle's metadata)
         self.version = 0  # bumps on every change, so the UI redraws only when needed
 
     # ----------------------------------------------------------------------------- writing
@@ -252,6 +280,9 @@ class TelemetryStore:
                 return
             if v.system_id is not None and sysid != v.system_id:
                 return  # another vehicle or a ground station on the same link
+            boot_ms = getattr(msg, "time_boot_ms", None)
+            if boot_ms is not None and msg.get_srcComponent() == MAV_COMP_ID_AUTOPILOT1:
+                self._boot_time(int(boot_ms), now_s)
             handler = _HANDLERS.get(mtype)
             if handler is not None:
                 handler(self, msg, now_s)
@@ -260,8 +291,73 @@ class TelemetryStore:
         """Add a line to the messages log (used for this program's own events too)."""
         with self._lock:
             self._log_seq += 1
-            self._log.append(LogLine(self._log_seq, now_s, int(severity), text, source))
+            self._log.append(LogLine(self._log_seq, now_s, Severity(severity), text, source))
             self.version += 1
+
+    def quiet_ack(self, command: int, on: bool, absorbed: tuple[str, ...] = ()) -> None:
+        """A transaction waits for (and reports) COMMAND_ACKs of ``command``: the log shows its
+        one line instead of an 'ack' line and the vehicle's explaining STATUSTEXT beside it.
+
+        While any transaction waits, the vehicle's warnings are held back; when the last one
+        ends they are logged, except the texts it ``absorbed`` into its own line."""
+        with self._lock:
+            n = self._quiet_acks.get(command, 0) + (1 if on else -1)
+            if n > 0:
+                self._quiet_acks[command] = n
+            else:
+                self._quiet_acks.pop(command, None)
+            if not self._quiet_acks and self._held:
+                for line in self._held:
+                    if line.text not in absorbed:
+                        self._log_seq += 1
+                        self._log.append(replace(line, seq=self._log_seq))
+                self._held.clear()
+                self.version += 1
+
+    def _boot_time(self, boot_ms: int, now_s: float) -> None:
+        last = self._boot_ms
+        if last is None or boot_ms > last:
+            self._boot_ms = boot_ms  # streams stamp slightly different times: keep the latest
+        elif boot_ms < last - REBOOT_BACKSTEP_MS:
+            self._boot_ms = boot_ms
+            self._rebooted(now_s, f"{last / 1000:.0f} s -> {boot_ms / 1000:.0f} s since boot")
+
+    def _rebooted(self, now_s: float, why: str) -> None:
+        """Forget everything that belonged to the vehicle before it restarted."""
+        v = self._view
+        self._params.clear()
+        self._param_indices.clear()
+        self._meta = {}
+        self._reached.clear()
+        self._modes.clear()
+        self._modes_total = 0
+        self._trail.clear()
+        self._internals_first.clear()
+        self._seq.clear()
+        self._update(
+            boot_epoch=v.boot_epoch + 1,
+            param_count=None,
+            params_received=0,
+            mission_seq=None,
+            mission_total=None,
+            home_lat_deg=None,
+            home_lon_deg=None,
+            home_alt_m=None,
+            landed_state=None,
+            available_modes=(),
+            armed_since_s=None,
+            flight_time_s=0.0,
+        )
+        self._log_seq += 1
+        self._log.append(
+            LogLine(
+                self._log_seq,
+                now_s,
+                Severity.WARNING,
+                f"VEHICLE REBOOTED ({why}): parameters, mission and offboard state refreshed",
+                "gcs",
+            )
+        )
 
     def set_mission_progress_reset(self) -> None:
         """Forget reached items (after an upload, clear or new download)."""
@@ -288,9 +384,20 @@ class TelemetryStore:
         armed = bool(msg.base_mode & MAV_MODE_FLAG_SAFETY_ARMED)
         if armed:
             self._prearm.clear()
+        lost = self._last_hb_s is not None and now_s - self._last_hb_s >= self.link_timeout_s
+        if lost or self._lost_link:
+            self._lost_link = False
+            v = replace(v, link_epoch=v.link_epoch + 1)
+        since = v.armed_since_s
+        if armed and not v.armed:
+            since = now_s
+        elif not armed and v.armed and since is not None:
+            v = replace(v, flight_time_s=now_s - since)
+            since = None
         self._last_hb_s = now_s
         self._view = replace(
             v,
+            armed_since_s=since,
             system_id=msg.get_srcSystem(),
             component_id=msg.get_srcComponent(),
             autopilot=msg.autopilot,
@@ -328,11 +435,23 @@ class TelemetryStore:
         if any(w in low for w in PREARM_WORDS):
             self._prearm.append((now_s, text))
         self._log_seq += 1
-        self._log.append(LogLine(self._log_seq, now_s, int(msg.severity), text, "vehicle"))
+        sev = Severity(max(0, min(7, int(msg.severity))))
+        line = LogLine(self._log_seq, now_s, sev, text, "vehicle")
+        if self._quiet_acks and sev <= Severity.WARNING:
+            self._held.append(line)  # may be the reason of a refusal: see quiet_ack
+            return
+        self._log.append(line)
 
     def _command_ack(self, msg: Any, now_s: float) -> None:
-        result = MAV_RESULT.get(msg.result, str(msg.result))
-        sev = 6 if msg.result in (0, 5) else 4 if msg.result == 1 else 3
+        if msg.command in self._quiet_acks:
+            return  # the transaction that sent it reports the outcome
+        result = result_name(msg.result)
+        if msg.result in (MavResult.ACCEPTED, MavResult.IN_PROGRESS):
+            sev = Severity.INFO
+        elif msg.result == MavResult.TEMPORARILY_REJECTED:
+            sev = Severity.WARNING
+        else:
+            sev = Severity.ERROR
         self._log_seq += 1
         line = f"{command_name(msg.command)}: {result}"
         self._log.append(LogLine(self._log_seq, now_s, sev, line, "ack"))
@@ -369,6 +488,12 @@ class TelemetryStore:
 
     # ----------------------------------------------------------------------------- reading
     @property
+    def epochs(self) -> tuple[int, int]:
+        """(boot_epoch, link_epoch): they bump on a vehicle restart and on a link's return."""
+        v = self._view
+        return v.boot_epoch, v.link_epoch
+
+    @property
     def system_id(self) -> int | None:
         """The vehicle's system id once its autopilot heartbeat arrived."""
         return self._view.system_id
@@ -377,12 +502,20 @@ class TelemetryStore:
         """A consistent copy of the state for drawing at ``now_s``."""
         with self._lock:
             age = None if self._last_hb_s is None else max(0.0, now_s - self._last_hb_s)
+            connected = age is not None and age < self.link_timeout_s
+            if age is not None and not connected:
+                self._lost_link = True
             reasons = tuple(t for ts, t in self._prearm if now_s - ts < 30.0)
+            v = self._view
+            flight = v.flight_time_s
+            if v.armed and v.armed_since_s is not None:
+                flight = max(0.0, now_s - v.armed_since_s)
             return replace(
-                self._view,
+                v,
+                flight_time_s=flight,
                 now_s=now_s,
                 heartbeat_age_s=age,
-                connected=age is not None and age < self.link_timeout_s,
+                connected=connected,
                 packet_rate_hz=self._rate(now_s),
                 packets=self._packets,
                 lost=self._lost,
@@ -446,6 +579,21 @@ class TelemetryStore:
                 return []
             return [i for i in range(count) if i not in self._param_indices]
 
+    def set_param_meta(self, meta: dict[str, Any]) -> None:
+        """Parameter metadata (gcs_tui.param_meta.ParamMeta by name) the vehicle published."""
+        with self._lock:
+            self._meta = dict(meta)
+            self.version += 1
+
+    def param_meta(self) -> dict[str, Any]:
+        with self._lock:
+            return self._meta
+
+    def trail(self) -> list[tuple[float, float]]:
+        """The vehicle's track so far, (lat, lon) degrees, oldest first."""
+        with self._lock:
+            return list(self._trail)
+
     def clear_params(self) -> None:
         with self._lock:
             self._params.clear()
@@ -490,9 +638,14 @@ def _attitude_target(store: TelemetryStore, msg: Any, now_s: float) -> None:
 def _global_position(store: TelemetryStore, msg: Any, now_s: float) -> None:
     store._have_global = True
     alt = msg.relative_alt / 1000.0
+    lat, lon = msg.lat / 1e7, msg.lon / 1e7
+    if msg.lat or msg.lon:
+        trail = store._trail
+        if not trail or _dist_m(trail[-1], (lat, lon)) >= TRAIL_MIN_STEP_M:
+            trail.append((lat, lon))
     store._update(
-        lat_deg=msg.lat / 1e7,
-        lon_deg=msg.lon / 1e7,
+        lat_deg=lat,
+        lon_deg=lon,
         alt_amsl_m=msg.alt / 1000.0,
         alt_m=alt,
         climb_m_s=-msg.vz / 100.0,
@@ -562,6 +715,28 @@ def _mission_reached(store: TelemetryStore, msg: Any, now_s: float) -> None:
     store._reached.add(int(msg.seq))
 
 
+def _available_modes(store: TelemetryStore, msg: Any, now_s: float) -> None:
+    name = msg.mode_name if isinstance(msg.mode_name, str) else msg.mode_name.decode("ascii", "replace")
+    mode = AvailableMode(int(msg.mode_index), name.rstrip("\x00"), int(msg.standard_mode),
+                         int(msg.custom_mode), int(msg.properties))  # fmt: skip
+    if not 1 <= mode.index <= msg.number_modes:
+        return
+    if store._modes_total != msg.number_modes:
+        store._modes.clear()
+        store._modes_total = int(msg.number_modes)
+    store._modes[mode.index] = mode
+    if len(store._modes) == store._modes_total:
+        store._update(available_modes=tuple(store._modes[i] for i in sorted(store._modes)))
+
+
+def _dist_m(a: tuple[float, float], b: tuple[float, float]) -> float:
+    """Metres between two (lat, lon) points (equirectangular: exact enough below 10 km)."""
+    k = 111_319.49
+    dn = (b[0] - a[0]) * k
+    de = (b[1] - a[1]) * k * math.cos(math.radians(a[0]))
+    return math.hypot(dn, de)
+
+
 _HANDLERS = {
     "ATTITUDE": _attitude,
     "ATTITUDE_TARGET": _attitude_target,
@@ -575,6 +750,7 @@ _HANDLERS = {
     "HOME_POSITION": _home,
     "MISSION_CURRENT": _mission_current,
     "MISSION_ITEM_REACHED": _mission_reached,
+    "AVAILABLE_MODES": _available_modes,
     "STATUSTEXT": TelemetryStore._statustext,
     "COMMAND_ACK": TelemetryStore._command_ack,
     "PARAM_VALUE": TelemetryStore._param_value,

@@ -1,38 +1,42 @@
-"""The base of every main screen: the link banner and the redraw hook."""
+"""The base of every main screen: the link banner, the stale look and the redraw hook."""
 
 from __future__ import annotations
-
-from typing import TYPE_CHECKING
 
 from rich.text import Text
 from textual.css.query import NoMatches
 from textual.screen import Screen
 from textual.widgets import Static
 
+from gcs_tui.context import GcsContext
 from gcs_tui.store import VehicleView
 
-if TYPE_CHECKING:
-    from gcs_tui.app import GcsApp
+NO_VEHICLE_HINT_S = 5.0  # after this long without a heartbeat the banner says what to check
 
 
 class LinkBanner(Static):
     """A one-line banner across the top when there is no usable link."""
 
     DEFAULT_CSS = """
-    LinkBanner { dock: top; height: 1; width: 100%; display: none; text-style: bold;
-                 background: $error; color: $text; content-align: center middle; }
+    LinkBanner { dock: top; height: auto; max-height: 3; width: 100%; display: none;
+                 text-style: bold; background: $error; color: $text;
+                 content-align: center middle; }
     LinkBanner.waiting { background: $warning; color: black; }
     LinkBanner.shown { display: block; }
     """
 
-    def show(self, v: VehicleView, error: str) -> None:
+    def show(self, v: VehicleView, error: str, waited_s: float = 0.0, where: str = "") -> None:
         if error:
             text, waiting = f"LINK ERROR: {error}", False
         elif v.ever_connected and not v.connected:
-            text = f"LINK LOST — no heartbeat for {v.heartbeat_age_s or 0:.1f} s"
+            text = (
+                f"LINK LOST — no heartbeat for {v.heartbeat_age_s or 0:.1f} s — "
+                "values shown are STALE"
+            )
             waiting = False
         elif not v.ever_connected:
             text, waiting = "waiting for a vehicle heartbeat…", True
+            if waited_s >= NO_VEHICLE_HINT_S:
+                text = no_vehicle_hint(where, waited_s)
         else:
             self.set_classes("")
             return
@@ -40,19 +44,44 @@ class LinkBanner(Static):
         self.set_classes("shown waiting" if waiting else "shown")
 
 
+def no_vehicle_hint(where: str, waited_s: float) -> str:
+    """What to check when no vehicle answered: the port we listen on, the emulator."""
+    listen = where.startswith("udpin:")
+    port = where.rsplit(":", 1)[-1] if ":" in where else where
+    if listen:
+        how = (
+            f"listening on {where.removeprefix('udpin:')}: is trirotor-sitl running and sending "
+            f"there? (bash scripts/run, or trirotor-sitl --out udp:127.0.0.1:{port})"
+        )
+    else:
+        how = f"sending to {where}: is the vehicle on? is that the right address and port?"
+    return f"no vehicle heartbeat after {waited_s:.0f} s — {how}"
+
+
+def stale_text(t: Text) -> Text:
+    """``t`` greyed out: what a panel shows while the link is lost."""
+    return Text(t.plain, style="grey42")
+
+
 class GcsScreen(Screen):
     """A main screen: the app calls :meth:`tick` at the redraw rate while it is active."""
 
-    @property
-    def gcs(self) -> GcsApp:
-        return self.app  # type: ignore[return-value]
+    DEFAULT_CSS = "GcsScreen.stale DataTable { color: $text-disabled; }"
+
+    def __init__(self, ctx: GcsContext) -> None:
+        super().__init__()
+        self.ctx = ctx
+        self._started_s = ctx.clock()
 
     def tick(self, v: VehicleView, now_s: float) -> None:
         if not self.is_mounted:
             return
         try:
+            self.set_class(v.stale, "stale")
             for banner in self.query(LinkBanner):
-                banner.show(v, self.gcs.link_error)
+                banner.show(
+                    v, self.ctx.link_error, now_s - self._started_s, self.ctx.connection_label
+                )
             self.redraw(v, now_s)
         except NoMatches:
             return  # the screen's widgets are still being mounted (or torn down)

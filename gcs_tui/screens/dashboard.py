@@ -9,6 +9,7 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import Footer, RichLog, Static
 
 from gcs_tui.internals import summary_rows
+from gcs_tui.context import GcsContext
 from gcs_tui.screens.base import GcsScreen, LinkBanner
 from gcs_tui.store import VehicleView
 from gcs_tui.widgets.panels import (
@@ -94,9 +95,9 @@ class DashboardScreen(GcsScreen):
 
     def compose(self) -> ComposeResult:
         yield LinkBanner()
-        yield LinkPanel(self.gcs.connection_label, compact=True, id="linkbar")
+        yield LinkPanel(self.ctx.connection_label, compact=True, id="linkbar")
         with Horizontal(id="top"):
-            yield LinkPanel(self.gcs.connection_label, id="linkpanel")
+            yield LinkPanel(self.ctx.connection_label, id="linkpanel")
             yield VehiclePanel()
             yield AttitudePanel()
         with Horizontal(id="middle"):
@@ -121,8 +122,8 @@ class DashboardScreen(GcsScreen):
         yield log
         yield Footer()
 
-    def __init__(self) -> None:
-        super().__init__()
+    def __init__(self, ctx: GcsContext) -> None:
+        super().__init__(ctx)
         self._log_seq = 0
 
     NARROW_COLS = 118  # below this the horizon column goes and the link panel becomes a line
@@ -134,16 +135,16 @@ class DashboardScreen(GcsScreen):
 
     def redraw(self, v: VehicleView, now_s: float) -> None:
         for panel in self.query(LinkPanel):
-            panel.show(v, self.gcs.link_error)
+            panel.show(v, self.ctx.link_error)
         self.query_one(VehiclePanel).show(v)
         self.query_one(AttitudePanel).show(v)
         self.query_one(HorizonView).show(v)
         self.query_one(InternalsSummary).show(v)
-        store = self.gcs.store
+        store = self.ctx.store
         for plot in self.query(PlotView):
             data = store.window([k for k, _ in plot.series], now_s - plot.window_s)
             plot.feed(data, now_s)
         log = self.query_one(RichLog)
         for line in store.messages_after(self._log_seq):
-            log.write(format_log_line(line, self.gcs.t_ref))
+            log.write(format_log_line(line, self.ctx.t_ref))
             self._log_seq = line.seq

@@ -10,14 +10,13 @@ from textual.containers import VerticalScroll
 from textual.widgets import Footer, Static
 
 from gcs_tui.internals import plot_groups
+from gcs_tui.context import GcsContext
 from gcs_tui.screens.base import GcsScreen, LinkBanner
 from gcs_tui.store import VehicleView
 from gcs_tui.widgets.panels import PlotView
 
 WINDOWS_S = (5.0, 10.0, 20.0, 30.0, 60.0, 120.0)
 
-
-DEBUG_VECT_ID = 250
 
 
 class InternalsScreen(GcsScreen):
@@ -43,8 +42,8 @@ class InternalsScreen(GcsScreen):
         yield VerticalScroll(id="groups")
         yield Footer()
 
-    def __init__(self) -> None:
-        super().__init__()
+    def __init__(self, ctx: GcsContext) -> None:
+        super().__init__(ctx)
         self._window_i = 2
         self._plots: dict[str, PlotView] = {}
         self._empty = Static("No NAMED_VALUE_FLOAT or DEBUG_VECT received from this vehicle yet.")
@@ -58,17 +57,19 @@ class InternalsScreen(GcsScreen):
             p.window_s = WINDOWS_S[self._window_i]
 
     def on_screen_resume(self) -> None:
-        client = self.gcs.client
-        if client is not None and self.gcs.store.view(self.gcs.clock()).connected:
-            # the vehicle streams DEBUG_VECT slowly by default (5 Hz); ask for 20 Hz here
-            self.gcs.run_txn(
-                "DEBUG_VECT at 20 Hz",
-                lambda: client.set_message_interval(DEBUG_VECT_ID, 20.0),
-                quiet=True,
-            )
+        # The vehicle streams DEBUG_VECT slowly by default; ask for 20 Hz while this screen is
+        # shown, and give the default rate back when it is left (or the program quits).
+        self.ctx.host.raise_debug_rate()
+
+    def on_screen_suspend(self) -> None:
+        from textual.screen import ModalScreen
+
+        if isinstance(self.app.screen, ModalScreen):
+            return  # help or a dialog over this screen: still looking at it
+        self.ctx.host.restore_debug_rate()
 
     def redraw(self, v: VehicleView, now_s: float) -> None:
-        store = self.gcs.store
+        store = self.ctx.store
         box = self.query_one("#groups")
         for grp in plot_groups(store.internal_names()):
             plot = self._plots.get(grp.title)

@@ -16,7 +16,8 @@ from textual.containers import Horizontal, Vertical
 from textual.screen import ModalScreen
 from textual.widgets import Footer, Static
 
-from gcs_tui.link import NoVehicleError, TransactionError
+from gcs_tui.errors import TransactionError
+from gcs_tui.context import GcsContext
 from gcs_tui.screens.base import GcsScreen, LinkBanner
 from gcs_tui.screens.modals import PromptScreen
 from gcs_tui.store import VehicleView
@@ -68,7 +69,7 @@ class OffboardScreen(GcsScreen):
     OffboardScreen #obody { height: 1fr; }
     OffboardScreen HorizonView { width: 48; height: 1fr; }
     OffboardScreen #oright { width: 1fr; }
-    OffboardScreen #ostate { height: 12; border: round $accent; padding: 0 1; }
+    OffboardScreen #ostate { height: 17; border: round $accent; padding: 0 1; }
     OffboardScreen PlotView { height: 1fr; }
     """
 
@@ -86,9 +87,8 @@ class OffboardScreen(GcsScreen):
                 )
         yield Footer()
 
-    def __init__(self) -> None:
-        super().__init__()
-        self._target_set = False
+    def __init__(self, ctx: GcsContext) -> None:
+        super().__init__(ctx)
         self._was_streaming = False
         self._message = "Space streams this target; o streams it and switches to OFFBOARD."
 
@@ -97,7 +97,7 @@ class OffboardScreen(GcsScreen):
 
     @property
     def streamer(self):
-        c = self.gcs.client
+        c = self.ctx.client
         return None if c is None else c.offboard
 
     def on_screen_suspend(self) -> None:
@@ -111,21 +111,20 @@ class OffboardScreen(GcsScreen):
     def stop_stream(self, reason: str) -> None:
         if self.streamer is not None and self.streamer.running:
             self.streamer.stop(reason)
-            self.gcs.log_line(5, f"offboard streaming stopped: {reason}")
+            self.ctx.log_line(5, f"offboard streaming stopped: {reason}")
 
     def _init_target(self) -> None:
         """Start from the current attitude (yaw) and the vehicle's hover thrust if it has one."""
-        if self._target_set or self.streamer is None:
-            return
-        v = self.gcs.store.view(self.gcs.clock())
+        if self.streamer is None or self.streamer.has_target:
+            return  # a target set since the vehicle (re)appeared is kept
+        v = self.ctx.store.view(self.ctx.clock())
         thrust = 0.5
         for name in HOVER_THRUST_PARAMS:
-            e = self.gcs.store.param(name)
+            e = self.ctx.store.param(name)
             if e is not None and 0.0 < e.value < 1.0:
                 thrust = e.value
                 break
         self.streamer.set_target(0.0, 0.0, v.yaw_deg or 0.0, thrust)
-        self._target_set = True
 
     def action_nudge(self, axis: int, sign: int) -> None:
         s = self.streamer
@@ -180,7 +179,7 @@ class OffboardScreen(GcsScreen):
             return
         if s.running:
             s.stop("stopped by the pilot")
-            self.gcs.log_line(5, "offboard streaming stopped by the pilot")
+            self.ctx.log_line(5, "offboard streaming stopped by the pilot")
             return
         self._start()
 
@@ -191,16 +190,16 @@ class OffboardScreen(GcsScreen):
         self._init_target()
         try:
             s.start()
-        except NoVehicleError as exc:
+        except TransactionError as exc:
             self._message = str(exc)
             return False
-        self.gcs.log_line(6, "offboard streaming SET_ATTITUDE_TARGET at 20 Hz")
+        self.ctx.log_line(6, "offboard streaming SET_ATTITUDE_TARGET at 20 Hz")
         return True
 
     def action_offboard(self) -> None:
         """Stream, then ask for OFFBOARD once the vehicle has had setpoints for a while (PX4
         accepts OFFBOARD only while setpoints arrive; 0.5 s is 10 of them)."""
-        client, s = self.gcs.client, self.streamer
+        client, s = self.ctx.client, self.streamer
         if client is None or s is None or not (s.running or self._start()):
             return
 
@@ -208,21 +207,21 @@ class OffboardScreen(GcsScreen):
             time.sleep(max(0.0, OFFBOARD_LEAD_S - s.running_for_s()))
             if not s.running:
                 raise TransactionError(f"mode OFFBOARD not requested: {s.stop_reason}")
-            client.set_mode("OFFBOARD")
+            client.commands.set_mode("OFFBOARD")
 
-        self.gcs.run_txn("mode OFFBOARD", work)
+        self.ctx.run_txn("mode OFFBOARD", work)
 
     def redraw(self, v: VehicleView, now_s: float) -> None:
         s = self.streamer
         streaming = s is not None and s.running
         if self._was_streaming and not streaming and s is not None and s.stop_reason:
             if s.stop_reason not in ("stopped by the pilot", "left the offboard screen"):
-                self.gcs.log_line(4, f"offboard streaming stopped: {s.stop_reason}")
+                self.ctx.log_line(4, f"offboard streaming stopped: {s.stop_reason}")
         self._was_streaming = streaming
         self.query_one(HorizonView).show(v)
         for plot in self.query(PlotView):
             plot.feed(
-                self.gcs.store.window([k for k, _ in plot.series], now_s - plot.window_s), now_s
+                self.ctx.store.window([k for k, _ in plot.series], now_s - plot.window_s), now_s
             )
         state = Text()
         if s is not None and s.running:
@@ -248,11 +247,28 @@ class OffboardScreen(GcsScreen):
                 state.append(f"{label:<8}", style="grey62")
                 state.append(f"{tgt:>10}", style="bold magenta")
                 state.append(f"{act:>10}\n", style="bold")
+        # Thrust is open loop here: the pilot must see the height and drift it causes.
+        state.append("\n")
+        for label, val in (
+            ("alt", _n(v.alt_m, ".2f", " m")),
+            ("climb", _n(v.climb_m_s, "+.2f", " m/s")),
+            ("pos", "—" if v.north_m is None or v.east_m is None
+             else f"N{v.north_m:+.1f} E{v.east_m:+.1f} m"),
+            ("speed", _n(v.groundspeed_m_s, ".2f", " m/s")),
+        ):  # fmt: skip
+            state.append(f"{label:<8}", style="grey62")
+            state.append(f"{val:>20}\n", style="bold")
         state.append(
-            f"\n{self._message}\n←/→ roll  ↑/↓ pitch  [ ] yaw  +/- thrust  0 level  e type",
+            f"{self._message}\n←/→ roll  ↑/↓ pitch  [ ] yaw  +/- thrust  0 level  e type",
             style="grey62",
         )
+        if v.stale:
+            state = Text(state.plain, style="grey42")
         self.query_one("#ostate", Static).update(state, layout=False)
+
+
+def _n(v: float | None, fmt: str, unit: str = "") -> str:
+    return "—" if v is None else f"{format(v, fmt)}{unit}"
 
 
 def _d(v: float | None) -> str:

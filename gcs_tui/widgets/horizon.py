@@ -38,7 +38,7 @@ def render_horizon(
         """Degrees above the horizon of screen pixel (x, y) (y grows downwards)."""
         return (-s * (x - cx) + c * -(y - cy)) / k + pitch_deg
 
-    marks = _ladder_cells(width, height, elevation)
+    marks = _ladder_cells(width, height, elevation, roll_deg)
     sp = None
     if roll_sp_deg is not None and pitch_sp_deg is not None:
         dp = (pitch_sp_deg - pitch_deg) * k
@@ -86,10 +86,20 @@ def _cell(top: bool, bot: bool) -> tuple[str, str]:
     return "▀", f"{GROUND} on {SKY}"
 
 
-def _ladder_cells(width: int, height: int, elevation) -> dict[tuple[int, int], str]:
-    """Cells crossed by the +-10 and +-20 degree pitch ladder rungs (short centred dashes)."""
+def _ladder_cells(
+    width: int, height: int, elevation, roll_deg: float = 0.0
+) -> dict[tuple[int, int], str]:
+    """Cells crossed by the +-10 and +-20 degree pitch ladder rungs (short centred dashes).
+
+    The rungs turn with the horizon: the glyph follows the rung's slope on screen (rolling right
+    tilts the horizon counter-clockwise, so the rung rises to the right: ╱)."""
     marks: dict[tuple[int, int], str] = {}
     half = max(2, width // 8)
+    # a cell is twice as tall as wide: the on-screen slope of a rung is tan(roll) / 2 per cell
+    slope = math.tan(math.radians(max(-80.0, min(80.0, roll_deg)))) / 2.0
+    glyph = "─" if abs(slope) < 0.2 else "╱" if slope > 0 else "╲"
+    if abs(slope) > 2.5:
+        glyph = "│"
     for row in range(height):
         for col in range(width):
             if abs(col - (width - 1) / 2) > half:
@@ -98,7 +108,7 @@ def _ladder_cells(width: int, height: int, elevation) -> dict[tuple[int, int], s
             e_top, e_bot = elevation(col, 2 * row - 0.5), elevation(col, 2 * row + 1.5)
             for rung in (-20.0, -10.0, 10.0, 20.0):
                 if e_bot < rung <= e_top:  # the rung passes through this cell
-                    marks[(row, col)] = "─"
+                    marks[(row, col)] = glyph
     return marks
 
 
@@ -127,7 +137,7 @@ def heading_tape(yaw_deg: float | None, width: int) -> list[Run]:
         start = c - len(label) // 2
         if start >= 0 and start + len(label) <= width:
             cells[start : start + len(label)] = list(label)
-    hdg = f"{yaw_deg % 360:03.0f}"
+    hdg = f"{round(yaw_deg) % 360:03d}"  # -0.2 is 000, never 360
     runs: list[Run] = [("".join(cells[: cx - 2]), "grey70 on grey11")]
     runs.append((f"[{hdg}]"[: width - len(runs[0][0])], "bold yellow on grey11"))
     used = sum(len(t) for t, _ in runs)

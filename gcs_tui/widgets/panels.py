@@ -5,6 +5,7 @@ from __future__ import annotations
 from rich.text import Text
 from textual.widgets import Static
 
+from gcs_tui.geo import distance_m, fmt_distance, fmt_duration
 from gcs_tui.store import GPS_FIX, LANDED_STATES, SEVERITY_NAMES, LogLine, VehicleView
 from gcs_tui.widgets.braille import Trace, render_plot
 from gcs_tui.widgets.horizon import render_horizon
@@ -112,13 +113,21 @@ class VehiclePanel(Static):
             t.append("no vehicle", style="grey50")
             self.update(t, layout=False)
             return
-        if v.armed:
+        if v.stale:
+            t.append(" STALE ", style="bold white on grey30")
+            t.append(f" last: {'ARMED' if v.armed else 'disarmed'} {v.mode}\n", style="grey50")
+        elif v.armed:
             t.append(" ARMED ", style="bold white on red")
+            t.append(f"  {v.mode}\n", style="bold cyan")
         else:
             t.append(" DISARMED ", style="bold black on green")
-        t.append(f"  {v.mode}\n", style="bold cyan")
+            t.append(f"  {v.mode}\n", style="bold cyan")
         landed = LANDED_STATES.get(v.landed_state, "—") if v.landed_state is not None else "—"
-        t.append(f"{landed}\n")
+        home = None
+        if None not in (v.lat_deg, v.lon_deg, v.home_lat_deg, v.home_lon_deg):
+            home = distance_m(v.lat_deg, v.lon_deg, v.home_lat_deg, v.home_lon_deg)
+        t.append(f"{landed}  ")
+        t.append(f"⏱ {fmt_duration(v.flight_time_s)}  ⌂ {fmt_distance(home)}\n", style="grey70")
         t.append("battery ")
         pct = v.battery_pct
         bstyle = (
@@ -141,6 +150,8 @@ class VehiclePanel(Static):
             t.append("NOT READY", style="bold red")
         for reason in v.prearm_reasons[-2:]:
             t.append(f"\n{reason}", style="yellow")
+        if v.stale:
+            t = stale(t)  # nothing here is live: no green "ready", no red "ARMED"
         self.update(t, layout=False)
 
 
@@ -182,10 +193,8 @@ class AttitudePanel(Static):
             pos = f"N{v.north_m:+.1f} E{v.east_m:+.1f}"
         rows.append(("gs", _num(v.groundspeed_m_s, ".2f", " m/s"), "pos", pos))
         if v.lat_deg is not None and v.lon_deg is not None:
-            rows.append(
-                ("lat/lon", f"{v.lat_deg:.6f}", f"{v.lon_deg:.6f}", _num(v.heading_deg, ".0f", "°"))
-            )
-        key = tuple(rows)
+            rows.append(("lat/lon", f"{v.lat_deg:.6f}", f"{v.lon_deg:.6f}", heading(v.heading_deg)))
+        key = (*rows, v.stale)
         if key == self._last:
             return  # unchanged: no repaint
         self._last = key
@@ -193,8 +202,11 @@ class AttitudePanel(Static):
         for i, (label, a, b, c) in enumerate(rows):
             t.append(f"{label:<8}", style="grey62")
             t.append(f"{a:>10}", style="bold" if i else "grey62")
-            t.append(f"{b:>11}", style="magenta" if i and b not in ("vs", "pos") else "grey62")
+            setpoint = i and label in ("roll", "pitch", "yaw")  # only these columns are setpoints
+            t.append(f"{b:>11}", style="magenta" if setpoint else "bold" if i else "grey62")
             t.append(f"  {c}\n" if label == "gs" else f"{c:>13}\n", style="grey62")
+        if v.stale:
+            t = stale(t)
         self.update(t, layout=False)
 
 
@@ -278,6 +290,18 @@ class PlotView(LinesWidget):
             return [[("no data yet", "grey50")]]
         t1 = self._now
         return render_plot(traces, t1 - self.window_s, t1, w, h, self.min_span, self.unit)
+
+
+def stale(t: Text) -> Text:
+    """``t`` greyed out (the link is lost: the numbers are old)."""
+    return Text(t.plain, style="grey42")
+
+
+def heading(deg: float | None) -> str:
+    """0..359° (never '360°' for a heading a hair below north)."""
+    if deg is None:
+        return "—"
+    return f"{round(deg) % 360:.0f}°"
 
 
 def _legend_value(v: float) -> str:

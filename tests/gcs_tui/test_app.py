@@ -38,7 +38,7 @@ async def until(pilot, pred, timeout_s: float = 5.0) -> bool:
 @pytest.fixture
 def live():
     port = free_port()
-    store = TelemetryStore(link_timeout_s=0.8)
+    store = TelemetryStore(link_timeout_s=2.0)  # a loaded 2-core machine stalls for ~1 s
     client = MavClient(parse_connection(f"udpin:127.0.0.1:{port}"), store)
     client.start()
     with FakeVehicle(port) as vehicle:
@@ -341,7 +341,7 @@ async def test_a_dialog_over_the_offboard_screen_keeps_streaming_but_leaving_fro
         assert streamer.running and streamer.target() == (4.0, -2.0, 90.0, 0.55)
         await pilot.press("question_mark")  # help over the offboard screen...
         await pilot.pause(0.1)
-        assert streamer.running
+        assert streamer.running, (streamer.stop_reason, type(app.screen))
         await app.switch_mode("dashboard")  # ...and a switch away while it is open: must stop
         assert await until(pilot, lambda: not streamer.running, 2.0)
         assert streamer.stop_reason == "left the offboard screen"

@@ -11,7 +11,9 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from gcs_tui.connection import parse_connection
+from gcs_tui.errors import CommandRefused, NoAnswerError
 from gcs_tui.link import MavClient, NoVehicleError, TransactionError
+from gcs_tui.mav import MavResult
 from gcs_tui.missions import load_mission_file
 from gcs_tui.offboard import euler_deg_to_quaternion
 from gcs_tui.store import TelemetryStore, quaternion_to_euler_deg
@@ -44,7 +46,7 @@ def pair():
 
 def test_arm_is_acknowledged_and_the_gcs_heartbeats(pair):
     client, vehicle = pair
-    client.arm()
+    client.commands.arm()
     assert vehicle.armed
     cmd = vehicle.of_type("COMMAND_LONG")[-1]
     assert (cmd.command, cmd.param1, cmd.target_system, cmd.target_component) == (400, 1.0, 1, 1)
@@ -55,7 +57,7 @@ def test_arm_is_acknowledged_and_the_gcs_heartbeats(pair):
 def test_a_lost_ack_is_retried_with_confirmation_counted_up(pair):
     client, vehicle = pair
     vehicle.drop_acks = 1
-    assert client.command_long(400, (1.0,), timeout_s=0.2) == 0
+    assert client.commands.command_long(400, (1.0,), timeout_s=0.2) == 0
     sent = [m for m in vehicle.of_type("COMMAND_LONG") if m.command == 400]
     assert [m.confirmation for m in sent] == [0, 1]
 
@@ -63,16 +65,17 @@ def test_a_lost_ack_is_retried_with_confirmation_counted_up(pair):
 def test_refusals_and_silence_become_clear_errors(pair):
     client, vehicle = pair
     vehicle.ack_result = 2
-    with pytest.raises(TransactionError, match="ARM/DISARM refused: DENIED"):
-        client.arm()
+    with pytest.raises(CommandRefused, match="arm refused: DENIED") as refused:
+        client.commands.arm()
+    assert refused.value.result == MavResult.DENIED and refused.value.may_force
     vehicle.drop_acks = 10
-    with pytest.raises(TransactionError, match="no COMMAND_ACK after 3 tries"):
-        client.command_long(400, (1.0,), timeout_s=0.05)
+    with pytest.raises(NoAnswerError, match="no COMMAND_ACK after 3 tries"):
+        client.commands.command_long(400, (1.0,), timeout_s=0.05)
 
 
 def test_mode_change_sends_px4_main_and_sub_mode(pair):
     client, vehicle = pair
-    client.set_mode("AUTO.LOITER")
+    client.commands.set_mode("AUTO.LOITER")
     m = vehicle.of_type("COMMAND_LONG")[-1]
     assert (m.command, m.param1, m.param2, m.param3) == (176, 1.0, 4.0, 3.0)
 
@@ -80,11 +83,11 @@ def test_mode_change_sends_px4_main_and_sub_mode(pair):
 def test_takeoff_sends_amsl_altitude_from_home(pair):
     client, vehicle = pair
     assert wait_for(lambda: client.store.view(time.monotonic()).home_alt_m is not None)
-    client.takeoff(5.0)
+    client.commands.takeoff(5.0)
     m = vehicle.of_type("COMMAND_LONG")[-1]
     assert m.command == 22 and m.param7 == pytest.approx(493.0)
     with pytest.raises(TransactionError, match=r"0\.5-500 m"):
-        client.takeoff(math.nan)
+        client.commands.takeoff(math.nan)
 
 
 def test_takeoff_without_home_position_uses_the_global_position_altitudes():
@@ -97,7 +100,7 @@ def test_takeoff_without_home_position_uses_the_global_position_altitudes():
     with vehicle:
         try:
             assert wait_for(lambda: store.view(time.monotonic()).alt_m == 2.0)
-            client.takeoff(5.0)
+            client.commands.takeoff(5.0)
         finally:
             client.close()
     takeoff = [m for m in vehicle.of_type("COMMAND_LONG") if m.command == 22][-1]
@@ -108,10 +111,10 @@ def test_takeoff_without_home_position_uses_the_global_position_altitudes():
 
 def test_parameter_set_shows_the_echo_and_detects_refusal(pair):
     client, _ = pair
-    assert client.fetch_params(timeout_s=3.0) == 3
-    ok = client.set_param("MPC_THR_HOVER", 0.42)
+    assert client.params.fetch(timeout_s=3.0) == 3
+    ok = client.params.set("MPC_THR_HOVER", 0.42)
     assert ok.accepted and ok.echoed == pytest.approx(0.42)
-    refused = client.set_param("MPC_THR_HOVER", 0.95)
+    refused = client.params.set("MPC_THR_HOVER", 0.95)
     assert not refused.accepted and refused.echoed == pytest.approx(0.42)
     assert client.store.param("MPC_THR_HOVER").value == pytest.approx(0.42)
 
@@ -119,19 +122,19 @@ def test_parameter_set_shows_the_echo_and_detects_refusal(pair):
 def test_mission_upload_download_and_clear(pair):
     client, vehicle = pair
     items = load_mission_file(DATA / "square.plan")
-    client.upload_mission(items)
+    client.mission.upload(items)
     assert [m.command for m in vehicle.mission] == [22, 16, 16, 20]
     assert vehicle.mission[1].x == 473978320 and vehicle.mission[0].current == 1
-    back = client.download_mission()
+    back = client.mission.download()
     assert [(i.command, i.x, i.y, i.z) for i in back] == [(i.command, i.x, i.y, i.z) for i in items]
-    client.set_mission_current(2)
+    client.mission.set_current(2)
     assert vehicle.current == 2
     with pytest.raises(TransactionError, match="did not make item 9 current"):
-        client.set_mission_current(9, timeout_s=0.1)
-    client.clear_mission()
-    assert vehicle.mission == [] and client.download_mission() == []
+        client.mission.set_current(9, timeout_s=0.1)
+    client.mission.clear()
+    assert vehicle.mission == [] and client.mission.download() == []
     with pytest.raises(TransactionError, match="empty"):
-        client.upload_mission([])
+        client.mission.upload([])
 
 
 def test_offboard_stream_carries_the_attitude_and_stops_when_the_link_drops(pair):
@@ -149,7 +152,7 @@ def test_offboard_stream_carries_the_attitude_and_stops_when_the_link_drops(pair
     time.sleep(0.2)
     assert len(vehicle.of_type("SET_ATTITUDE_TARGET")) == n  # nothing more after the stop
     with pytest.raises(NoVehicleError):
-        client.arm()
+        client.commands.arm()
 
 
 def test_offboard_targets_are_checked():
