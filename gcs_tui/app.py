@@ -182,7 +182,7 @@ class GcsApp(App):
 
     def raise_debug_rate(self) -> None:
         c = self.client
-        if c is None or not self.store.view(self.clock()).connected:
+        if c is None or self.debug_raised or not self.store.view(self.clock()).connected:
             return
 
         def raised(_: Any) -> None:
@@ -374,7 +374,9 @@ class GcsApp(App):
         if not modes:
             self.notify("this vehicle offers no known modes", severity="warning")
             return
-        self.push_screen(ModeScreen(modes, v.mode), lambda m: m and self.set_mode(m))
+        current = next((m.name for m in v.available_modes if m.custom_mode == v.custom_mode),
+                       v.mode)  # fmt: skip
+        self.push_screen(ModeScreen(modes, current), lambda m: m and self.set_mode(m))
 
     def mode_names(self, v: VehicleView) -> tuple[str, ...]:
         """The vehicle's own selectable modes (AVAILABLE_MODES), else its autopilot's table."""

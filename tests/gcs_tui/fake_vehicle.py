@@ -11,7 +11,7 @@ import socket
 import threading
 import time
 
-from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+from pymavlink.dialects.v20 import all as mavlink2  # AVAILABLE_MODES is in development
 
 
 class FakeVehicle:
@@ -33,6 +33,11 @@ class FakeVehicle:
         self.mission: list = []
         self.current = 0
         self.received: list = []
+        self.boot_t0 = time.monotonic()  # time_boot_ms counts from here (reboot() resets it)
+        self.position: tuple[int, int, int] | None = None  # lat, lon [1e-7 deg], rel alt [mm]
+        self.modes: list[tuple[str, int, int]] = []  # AVAILABLE_MODES: name, custom, properties
+        self.deny_modes: dict[int, str] = {}  # PX4 main mode -> STATUSTEXT of its refusal
+        self.reject_item: int | None = None  # refuse the upload at this item (INVALID_PARAM5_X)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -61,6 +66,15 @@ class FakeVehicle:
                 base = 1 | (128 if self.armed else 0)
                 self.mav.heartbeat_send(15, 12, base, 3 << 16, 4)
                 self.mav.extended_sys_state_send(0, self.landed_state)
+                if self.mission:
+                    self.mav.mission_current_send(self.current)
+                boot_ms = int((now - self.boot_t0) * 1000)
+                self.mav.attitude_send(boot_ms, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0)
+                if self.position is not None:
+                    lat, lon, rel = self.position
+                    self.mav.global_position_int_send(
+                        boot_ms, lat, lon, 488000 + rel, rel, 0, 0, 300, 9000
+                    )
                 if self.send_home:
                     self.mav.home_position_send(
                         473977420, 85455940, 488000, 0, 0, 0, [1, 0, 0, 0], 0, 0, 0
@@ -77,11 +91,31 @@ class FakeVehicle:
                 self.received.append(m)
                 self._answer(m, upload)
 
+    def reboot(self) -> None:
+        """A restart: time_boot_ms from 0, disarmed on the ground, no mission."""
+        self.boot_t0 = time.monotonic()
+        self.armed = False
+        self.landed_state = 1
+        self.mission = []
+        self.current = 0
+
     def _answer(self, m, upload: dict) -> None:
         t = m.get_type()
         if t == "COMMAND_LONG":
             if self.drop_acks > 0:
                 self.drop_acks -= 1
+                return
+            if m.command == 512 and int(m.param1) == 435:  # REQUEST_MESSAGE(AVAILABLE_MODES)
+                if not self.modes:
+                    self.mav.command_ack_send(m.command, 3)  # UNSUPPORTED
+                    return
+                self.mav.command_ack_send(m.command, 0)
+                for i, (name, custom, props) in enumerate(self.modes, start=1):
+                    self.mav.available_modes_send(len(self.modes), i, 0, custom, props, name.encode())
+                return
+            if m.command == 176 and int(m.param2) in self.deny_modes:
+                self.mav.statustext_send(4, self.deny_modes[int(m.param2)].encode())
+                self.mav.command_ack_send(m.command, 2)  # DENIED
                 return
             if m.command == 400 and self.ack_result == 0:
                 self.armed = m.param1 == 1.0
@@ -91,6 +125,9 @@ class FakeVehicle:
             lo, hi = self.limits.get(name, (-1e9, 1e9))
             if name in self.params and lo <= m.param_value <= hi:
                 self.params[name] = m.param_value
+            elif name in self.params:
+                text = f"{name}: {m.param_value:g} outside [{lo:g}, {hi:g}]"
+                self.mav.statustext_send(4, text.encode())
             self._param(name)
         elif t == "PARAM_REQUEST_LIST":
             for name in self.params:
@@ -100,6 +137,10 @@ class FakeVehicle:
             upload["items"] = []
             self.mav.mission_request_int_send(255, 190, 0, 0)
         elif t == "MISSION_ITEM_INT" and "count" in upload:
+            if m.seq == self.reject_item:
+                upload.clear()
+                self.mav.mission_ack_send(255, 190, 10, 0)  # INVALID_PARAM5_X
+                return
             upload["items"].append(m)
             if len(upload["items"]) < upload["count"]:
                 self.mav.mission_request_int_send(255, 190, len(upload["items"]), 0)
