@@ -183,7 +183,20 @@ class Runtime:
             on_error=self.log,  # a failing stream is reported in the console log, as params are
         )
         install_vehicle_commands(self.commands, self.vehicle)
-        r.services.extend([self.housekeeping, self.commands, self.params, self.offboard])
+        # Parameter metadata (COMPONENT_METADATA + MAVLink FTP, as PX4 / QGC): before
+        # housekeeping, which NAKs every FTP request that is not for the metadata files.
+        from autopilot.mavlink.component_metadata import (
+            MSG_ID_COMPONENT_METADATA,
+            ComponentMetadataService,
+        )
+
+        self.metadata = ComponentMetadataService(
+            r, lambda: self.store.defs, lambda: int(self.vehicle.time_s * 1000.0)
+        )
+        self.telemetry.builders[MSG_ID_COMPONENT_METADATA] = self.metadata.component_metadata
+        r.services.extend(
+            [self.metadata, self.housekeeping, self.commands, self.params, self.offboard]
+        )
         # -- missions engineer (issue 5): MissionService, navigator, more commands go here --
         from autopilot.mavlink.nav_commands import install as install_missions
 

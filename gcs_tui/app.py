@@ -21,6 +21,7 @@ from gcs_tui.mav import (
     Severity,
     mavlink2,
 )
+from gcs_tui.modes import decode_mode
 from gcs_tui.screens.cmdline import CommandLineScreen
 from gcs_tui.screens.dashboard import DashboardScreen
 from gcs_tui.screens.internals import InternalsScreen
@@ -73,11 +74,12 @@ class GcsApp(App):
 
     TITLE = "trirotor-gcs"
     DEFAULT_MODE = "dashboard"
-    # Footer order is this order: help and quit first, so a narrow terminal still shows them.
+    # The main screens show ?, q and : first in their footers (GcsScreen.BINDINGS); these are
+    # the same keys for everywhere else.
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("question_mark", "help", "help", key_display="?"),
-        Binding("q", "request_quit", "quit"),
-        Binding("colon", "command_line", "cmd", key_display=":"),
+        Binding("question_mark", "help", "help", key_display="?", show=False),
+        Binding("q", "request_quit", "quit", show=False),
+        Binding("colon", "command_line", "cmd", key_display=":", show=False),
         Binding("1", "switch_mode('dashboard')", "dash"),
         Binding("2", "switch_mode('internals')", "internals"),
         Binding("3", "switch_mode('params')", "params"),
@@ -170,7 +172,9 @@ class GcsApp(App):
         if not wait:
             for _ in range(2):  # quitting: no time for an ack; twice against one lost datagram
                 try:
-                    c.send_command_nowait(cmd.MAV_CMD_SET_MESSAGE_INTERVAL, (float(DEBUG_VECT_ID), 0.0))
+                    c.send_command_nowait(
+                        cmd.MAV_CMD_SET_MESSAGE_INTERVAL, (float(DEBUG_VECT_ID), 0.0)
+                    )
                 except (TransactionError, OSError):
                     return
             return
@@ -296,6 +300,7 @@ class GcsApp(App):
         on_done: Callable[[Any], Any] | None = None,
         quiet: bool = False,
         on_error: Callable[[Exception], Any] | None = None,
+        report_errors: bool = True,
     ) -> None:
         """Run a blocking link transaction in a worker thread; report the result in the log."""
 
@@ -303,7 +308,7 @@ class GcsApp(App):
             try:
                 result = work()
             except (TransactionError, OSError, ValueError) as exc:
-                self.call_from_thread(self._txn_failed, label, exc, on_error)
+                self.call_from_thread(self._txn_failed, label, exc, on_error, report_errors)
                 return
             self.call_from_thread(self._txn_done, label, result, on_done, quiet)
 
@@ -315,18 +320,23 @@ class GcsApp(App):
         if on_done is not None:
             on_done(result)
 
-    def _txn_failed(self, label: str, exc: Exception, on_error: Callable | None) -> None:
+    def _txn_failed(
+        self, label: str, exc: Exception, on_error: Callable | None, report: bool = True
+    ) -> None:
         text = str(exc) if str(exc).lower().startswith(label.lower()) else f"{label}: {exc}"
         # One line in the log per refusal: the vehicle's own COMMAND_ACK line is suppressed
         # while the transaction waits (store.quiet_ack), and this line carries its reason.
-        self.log_line(Severity.ERROR, text)
-        self.notify(text, severity="error", timeout=6, markup=False)
+        if report:
+            self.log_line(Severity.ERROR, text)
+            self.notify(text, severity="error", timeout=6, markup=False)
         if on_error is not None:
             on_error(exc)
 
     def _need_client(self) -> MavClient | None:
         if self.client is None:
-            self.notify(self.ctx.link_error or self.ctx.offline_reason, severity="error", markup=False)
+            self.notify(
+                self.ctx.link_error or self.ctx.offline_reason, severity="error", markup=False
+            )
         return self.client
 
     # ------------------------------------------------------------------------------ actions
@@ -376,7 +386,12 @@ class GcsApp(App):
             return
         current = next((m.name for m in v.available_modes if m.custom_mode == v.custom_mode),
                        v.mode)  # fmt: skip
-        self.push_screen(ModeScreen(modes, current), lambda m: m and self.set_mode(m))
+        labels = {}
+        for m in v.available_modes:  # the vehicle's name, and the one its heartbeat decodes to
+            decoded = decode_mode(v.autopilot, v.mav_type or 0, 1, m.custom_mode)
+            if decoded.upper() != m.name.upper() and not decoded.startswith("MODE("):
+                labels[m.name] = f"{m.name}  ({decoded})"
+        self.push_screen(ModeScreen(modes, current, labels), lambda m: m and self.set_mode(m))
 
     def mode_names(self, v: VehicleView) -> tuple[str, ...]:
         """The vehicle's own selectable modes (AVAILABLE_MODES), else its autopilot's table."""

@@ -255,8 +255,11 @@ class CommandRunner:
                 return c.mission.download()
 
             name = Path(rest[0]).name
-            self._txn(f"wp load {name}", work,
-                      lambda back: f"uploaded {len(items)} items; the vehicle holds {len(back)}")  # fmt: skip
+            self._txn(
+                f"wp load {name}",
+                work,
+                lambda back: f"uploaded {len(items)} items; the vehicle holds {len(back)}",
+            )
         elif sub == "set":
             self._need(rest, 1, "wp set N")
             if not rest[0].isdigit():
@@ -265,6 +268,7 @@ class CommandRunner:
             self._txn(f"wp set {seq}", lambda: c.mission.set_current(seq),
                       lambda _: f"item {seq} is now current")  # fmt: skip
         elif sub == "list":
+
             def show(items) -> str:
                 lines = [f"{it.seq:>3} {it.name:<14} {it.lat_deg:.6f} {it.lon_deg:.6f} "
                          f"{it.z:.1f} m" for it in items]  # fmt: skip

@@ -230,7 +230,9 @@ class CommandClient:
         """DO_CHANGE_SPEED (ground speed) for the mission and repositions."""
         if not (math.isfinite(speed_m_s) and 0.1 <= speed_m_s <= 50.0):
             raise TransactionError("speed must lie in 0.1..50 m/s")
-        self.checked(cmd.MAV_CMD_DO_CHANGE_SPEED, (1.0, speed_m_s, -1.0), f"speed {speed_m_s:g} m/s")
+        self.checked(
+            cmd.MAV_CMD_DO_CHANGE_SPEED, (1.0, speed_m_s, -1.0), f"speed {speed_m_s:g} m/s"
+        )
 
     def reboot(self) -> None:
         """PREFLIGHT_REBOOT_SHUTDOWN p1 = 1: reboot the autopilot."""

@@ -30,6 +30,7 @@ class TxnHost(Protocol):
         on_done: Callable[[Any], Any] | None = None,
         quiet: bool = False,
         on_error: Callable[[Exception], Any] | None = None,
+        report_errors: bool = True,
     ) -> None: ...
 
     def set_mode(self, name: str) -> None: ...
@@ -79,8 +80,9 @@ class GcsContext:
         on_done: Callable[[Any], Any] | None = None,
         quiet: bool = False,
         on_error: Callable[[Exception], Any] | None = None,
+        report_errors: bool = True,
     ) -> None:
-        self.host.run_txn(label, work, on_done, quiet, on_error)
+        self.host.run_txn(label, work, on_done, quiet, on_error, report_errors)
 
     def set_mode(self, name: str) -> None:
         self.host.set_mode(name)

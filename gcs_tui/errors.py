@@ -38,7 +38,9 @@ class MissionRefused(TransactionError):
     """A MISSION_ACK with an error. ``seq`` is the item the vehicle refused (None when the
     refusal came before any item, e.g. NO_SPACE)."""
 
-    def __init__(self, what: str, result: int, seq: int | None = None, item_label: str = "") -> None:
+    def __init__(
+        self, what: str, result: int, seq: int | None = None, item_label: str = ""
+    ) -> None:
         self.result = int(result)
         self.seq = seq
         where = ""

@@ -51,7 +51,7 @@ def fmt_duration(seconds: float | None) -> str:
     """'1:05' / '12:03:10' / '—'."""
     if seconds is None or not math.isfinite(seconds) or seconds < 0:
         return "—"
-    s = int(round(seconds))
+    s = round(seconds)
     h, rem = divmod(s, 3600)
     m, sec = divmod(rem, 60)
     return f"{h}:{m:02d}:{sec:02d}" if h else f"{m}:{sec:02d}"

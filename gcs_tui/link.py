@@ -305,5 +305,3 @@ class MavClient:
             0.0,
             float(thrust),
         )
-
-

@@ -8,7 +8,9 @@ The enums here are thin :class:`enum.IntEnum` views of pymavlink's numbers, so t
 
 from __future__ import annotations
 
+import struct
 from enum import IntEnum
+from typing import ClassVar
 
 from pymavlink.dialects.v20 import all as mavlink2
 
@@ -64,7 +66,9 @@ def msg_id(name: str) -> int | None:
 
 def msg_names() -> list[str]:
     """Every message name of the dialect (for the command line's completion)."""
-    return sorted(k.removeprefix("MAVLINK_MSG_ID_") for k in vars(mavlink2) if k.startswith("MAVLINK_MSG_ID_"))
+    return sorted(
+        k.removeprefix("MAVLINK_MSG_ID_") for k in vars(mavlink2) if k.startswith("MAVLINK_MSG_ID_")
+    )
 
 
 def cmd_number(name: str) -> int | None:
@@ -101,3 +105,45 @@ MAV_MODE_PROPERTY_NOT_USER_SELECTABLE = mavlink2.MAV_MODE_PROPERTY_NOT_USER_SELE
 MAV_LANDED_STATE_IN_AIR = mavlink2.MAV_LANDED_STATE_IN_AIR
 MAV_LANDED_STATE_TAKEOFF = mavlink2.MAV_LANDED_STATE_TAKEOFF
 MAV_LANDED_STATE_LANDING = mavlink2.MAV_LANDED_STATE_LANDING
+
+
+class MAVLink_component_metadata_message(mavlink2.MAVLink_message):
+    """COMPONENT_METADATA (397, common.xml): the MAVLink FTP URI and CRC32 of a component's
+    general metadata file. The pymavlink release this project pins lacks it, so it is defined
+    here with the common.xml layout and registered with the parser."""
+
+    id = 397
+    msgname = "COMPONENT_METADATA"
+    fieldnames = ("time_boot_ms", "file_crc", "uri")
+    ordered_fieldnames = ("time_boot_ms", "file_crc", "uri")
+    fieldtypes = ("uint32_t", "uint32_t", "char")
+    fielddisplays_by_name: ClassVar[dict[str, str]] = {}
+    fieldenums_by_name: ClassVar[dict[str, str]] = {}
+    fieldunits_by_name: ClassVar[dict[str, str]] = {"time_boot_ms": "ms"}
+    native_format = b"<IIc"
+    orders = (0, 1, 2)
+    lengths = (1, 1, 1)
+    array_lengths = (0, 0, 100)
+    crc_extra = 182
+    unpacker = struct.Struct("<II100s")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_boot_ms: int, file_crc: int, uri: bytes | str) -> None:
+        mavlink2.MAVLink_message.__init__(self, self.id, self.msgname)
+        self._fieldnames = self.fieldnames
+        self._instance_field = None
+        self._instance_offset = -1
+        self.time_boot_ms = time_boot_ms
+        self.file_crc = file_crc
+        raw = uri.encode("ascii") if isinstance(uri, str) else bytes(uri)
+        self._uri_raw = raw
+        self.uri = raw.split(b"\x00", 1)[0].decode("ascii", errors="replace")
+
+    def pack(self, mav, force_mavlink1: bool = False) -> bytes:
+        payload = self.unpacker.pack(self.time_boot_ms, self.file_crc, self._uri_raw)
+        return self._pack(mav, self.crc_extra, payload, force_mavlink1=force_mavlink1)
+
+
+MSG_ID_COMPONENT_METADATA = MAVLink_component_metadata_message.id
+mavlink2.mavlink_map.setdefault(MSG_ID_COMPONENT_METADATA, MAVLink_component_metadata_message)

@@ -40,8 +40,10 @@ class MissionClient:
                     link.send("mission_request_list_send", sysid, compid, mission_type)
                     count_msg = w.get(
                         timeout_s,
-                        lambda m: _is(m, "MISSION_COUNT", mission_type)
-                        or _is(m, "MISSION_ACK", mission_type),
+                        lambda m: (
+                            _is(m, "MISSION_COUNT", mission_type)
+                            or _is(m, "MISSION_ACK", mission_type)
+                        ),
                     )
                     if count_msg is not None and count_msg.get_type() == "MISSION_ACK":
                         if count_msg.type != MAV_MISSION_ACCEPTED:
@@ -59,8 +61,9 @@ class MissionClient:
                         link.send("mission_request_int_send", sysid, compid, seq, mission_type)
                         item = w.get(
                             timeout_s,
-                            lambda m, s=seq: _is(m, "MISSION_ITEM_INT", mission_type)
-                            and m.seq == s,
+                            lambda m, s=seq: (
+                                _is(m, "MISSION_ITEM_INT", mission_type) and m.seq == s
+                            ),
                         )
                         if item is not None:
                             break

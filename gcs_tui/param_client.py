@@ -114,6 +114,38 @@ class ParamClient:
             link.drop(w)
         raise NoAnswerError(f"{name}: the vehicle did not echo PARAM_VALUE after {retries} tries")
 
+    def fetch_metadata(self, timeout_s: float = 1.5) -> int:
+        """Parameter metadata the PX4 / QGC way: REQUEST_MESSAGE(COMPONENT_METADATA), the
+        general metadata file over MAVLink FTP, then the parameter file it names. Fills the
+        store; returns how many parameters are described. TransactionError when the vehicle
+        publishes none."""
+        from gcs_tui.ftp_client import FtpClient, uri_path
+        from gcs_tui.mav import MSG_ID_COMPONENT_METADATA
+        from gcs_tui.param_meta import MetadataError, parameter_uri, parse_parameter_metadata
+
+        link = self.link
+        w = link.waiter("COMPONENT_METADATA")
+        try:
+            from gcs_tui.commands import MAV_CMD_REQUEST_MESSAGE
+
+            link.commands.checked(MAV_CMD_REQUEST_MESSAGE, (float(MSG_ID_COMPONENT_METADATA),),
+                                  "COMPONENT_METADATA request")  # fmt: skip
+            msg = w.get(timeout_s)
+        finally:
+            link.drop(w)
+        if msg is None:
+            raise NoAnswerError("the vehicle accepted but sent no COMPONENT_METADATA")
+        ftp = FtpClient(link)
+        try:
+            uri = parameter_uri(ftp.read(uri_path(msg.uri)))
+            if uri is None:
+                raise TransactionError("the vehicle's component metadata lists no parameters")
+            meta = parse_parameter_metadata(ftp.read(uri_path(uri)))
+        except MetadataError as exc:
+            raise TransactionError(str(exc)) from None
+        link.store.set_param_meta(meta)
+        return len(meta)
+
 
 def _reason(name: str, texts: list[str]) -> str:
     for t in reversed(texts):

@@ -15,7 +15,6 @@ import time
 from pathlib import Path
 
 from gcs_tui.mav import mavlink2
-
 from gcs_tui.store import TelemetryStore
 
 _TS = struct.Struct(">Q")

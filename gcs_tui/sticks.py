@@ -35,9 +35,12 @@ class Sticks:
 
     def wire(self) -> tuple[int, int, int, int]:
         """MANUAL_CONTROL x (pitch), y (roll), z (throttle 0..1000), r (yaw)."""
-        c = lambda v: int(round(max(-1.0, min(1.0, v)) * 1000))  # noqa: E731
-        return c(self.pitch), c(self.roll), int(round(max(0.0, min(1.0, self.throttle)) * 1000)), c(
-            self.yaw
+        c = lambda v: round(max(-1.0, min(1.0, v)) * 1000)  # noqa: E731
+        return (
+            c(self.pitch),
+            c(self.roll),
+            round(max(0.0, min(1.0, self.throttle)) * 1000),
+            c(self.yaw),
         )
 
 
@@ -85,7 +88,9 @@ class StickStreamer:
             for k in self._axes:
                 if now - self._pressed_at[k] > SPRING_S:
                     self._axes[k] = 0.0
-            return Sticks(self._axes["roll"], self._axes["pitch"], self._axes["yaw"], self._throttle)
+            return Sticks(
+                self._axes["roll"], self._axes["pitch"], self._axes["yaw"], self._throttle
+            )
 
     def start(self) -> None:
         if self.running:

@@ -32,6 +32,7 @@ from gcs_tui.modes import decode_mode
 LANDED_STATES = {0: "unknown", 1: "on ground", 2: "in air", 3: "taking off", 4: "landing"}
 GPS_FIX = {0: "no GPS", 1: "no fix", 2: "2D", 3: "3D", 4: "DGPS", 5: "RTK float", 6: "RTK fixed"}
 SEVERITY_NAMES = tuple(severity_name(i) for i in range(8))
+REQUEST_MESSAGE = 512  # MAV_CMD_REQUEST_MESSAGE
 REBOOT_BACKSTEP_MS = 2000  # time_boot_ms this far behind the last value: the vehicle restarted
 TRAIL_MIN_STEP_M = 0.5  # the map's trail keeps a point when the vehicle moved this far
 PLOT_RATE_HZ = 50.0  # plot series keep at most this many samples per second
@@ -445,6 +446,8 @@ class TelemetryStore:
     def _command_ack(self, msg: Any, now_s: float) -> None:
         if msg.command in self._quiet_acks:
             return  # the transaction that sent it reports the outcome
+        if msg.command == REQUEST_MESSAGE and msg.result == MavResult.ACCEPTED:
+            return  # the message it asked for is the answer; nothing to tell the pilot
         result = result_name(msg.result)
         if msg.result in (MavResult.ACCEPTED, MavResult.IN_PROGRESS):
             sev = Severity.INFO
@@ -716,7 +719,11 @@ def _mission_reached(store: TelemetryStore, msg: Any, now_s: float) -> None:
 
 
 def _available_modes(store: TelemetryStore, msg: Any, now_s: float) -> None:
-    name = msg.mode_name if isinstance(msg.mode_name, str) else msg.mode_name.decode("ascii", "replace")
+    name = (
+        msg.mode_name
+        if isinstance(msg.mode_name, str)
+        else msg.mode_name.decode("ascii", "replace")
+    )
     mode = AvailableMode(int(msg.mode_index), name.rstrip("\x00"), int(msg.standard_mode),
                          int(msg.custom_mode), int(msg.properties))  # fmt: skip
     if not 1 <= mode.index <= msg.number_modes:

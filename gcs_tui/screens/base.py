@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 from rich.text import Text
+from textual.binding import Binding, BindingType
 from textual.css.query import NoMatches
 from textual.screen import Screen
 from textual.widgets import Static
@@ -63,15 +66,35 @@ def stale_text(t: Text) -> Text:
     return Text(t.plain, style="grey42")
 
 
+HEAD_BINDINGS: tuple[Binding, ...] = (
+    Binding("question_mark", "app.help", "help", key_display="?"),
+    Binding("q", "app.request_quit", "quit"),
+    Binding("colon", "app.command_line", "cmd", key_display=":"),
+)
+
+
 class GcsScreen(Screen):
     """A main screen: the app calls :meth:`tick` at the redraw rate while it is active."""
 
+    # Help, quit and the command line come first in every screen's footer (a screen's own
+    # bindings follow, then the app's): a narrow terminal cuts the footer from the right.
+    BINDINGS: ClassVar[list[BindingType]] = list(HEAD_BINDINGS)
     DEFAULT_CSS = "GcsScreen.stale DataTable { color: $text-disabled; }"
+
+    def __init_subclass__(cls, **kw) -> None:
+        super().__init_subclass__(**kw)
+        own = [b for b in cls.__dict__.get("BINDINGS", []) if b not in HEAD_BINDINGS]
+        cls.BINDINGS = [*HEAD_BINDINGS, *own]  # a screen's own keys come after ? q :
 
     def __init__(self, ctx: GcsContext) -> None:
         super().__init__()
         self.ctx = ctx
         self._started_s = ctx.clock()
+
+    def on_screen_resume(self) -> None:
+        # The footer fills itself on a bindings change; a screen that focuses a widget while
+        # it mounts can miss the first one and show an empty footer until a key is pressed.
+        self.call_after_refresh(self.refresh_bindings)
 
     def tick(self, v: VehicleView, now_s: float) -> None:
         if not self.is_mounted:

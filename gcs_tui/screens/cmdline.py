@@ -66,8 +66,17 @@ class CommandLineScreen(ModalScreen[None]):
         self.query_one(Input).focus()
 
     def _names(self) -> Names:
+        from gcs_tui.modes import PX4_SELECTABLE, decode_mode
+
         v = self.ctx.view()
-        return Names(tuple(self.host.mode_names(v)), tuple(sorted(self.ctx.store.params())))
+        modes = list(self.host.mode_names(v))
+        for m in v.available_modes:  # the names the heartbeat decodes to complete too
+            decoded = decode_mode(v.autopilot or 0, v.mav_type or 0, 1, m.custom_mode)
+            if not decoded.startswith("MODE(") and decoded not in modes:
+                modes.append(decoded)
+        if v.autopilot == 12:  # PX4: its classic names always work (DO_SET_MODE encoding)
+            modes += [m for m in PX4_SELECTABLE if m not in modes]
+        return Names(tuple(modes), tuple(sorted(self.ctx.store.params())))
 
     def write(self, text: str) -> None:
         """Output for the pilot (safe from any thread the app's callbacks run on)."""

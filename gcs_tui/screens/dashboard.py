@@ -8,8 +8,8 @@ from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Footer, RichLog, Static
 
-from gcs_tui.internals import summary_rows
 from gcs_tui.context import GcsContext
+from gcs_tui.internals import summary_rows
 from gcs_tui.screens.base import GcsScreen, LinkBanner
 from gcs_tui.store import VehicleView
 from gcs_tui.widgets.panels import (

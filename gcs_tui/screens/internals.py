@@ -9,14 +9,13 @@ from textual.binding import Binding, BindingType
 from textual.containers import VerticalScroll
 from textual.widgets import Footer, Static
 
-from gcs_tui.internals import plot_groups
 from gcs_tui.context import GcsContext
+from gcs_tui.internals import plot_groups
 from gcs_tui.screens.base import GcsScreen, LinkBanner
 from gcs_tui.store import VehicleView
 from gcs_tui.widgets.panels import PlotView
 
 WINDOWS_S = (5.0, 10.0, 20.0, 30.0, 60.0, 120.0)
-
 
 
 class InternalsScreen(GcsScreen):

@@ -236,7 +236,7 @@ class MapScreen(GcsScreen):
             for mt in (MAV_MISSION_TYPE_FENCE, MAV_MISSION_TYPE_RALLY):
                 try:  # a vehicle without geofence or rally support refuses: nothing to draw
                     out[mt] = c.mission.download(mt, timeout_s=1.0, retries=1)
-                except Exception:  # noqa: BLE001 - any refusal or silence means "none"
+                except Exception:
                     out[mt] = []
             return out
 

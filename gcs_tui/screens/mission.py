@@ -12,9 +12,9 @@ from textual.binding import Binding, BindingType
 from textual.markup import escape
 from textual.widgets import DataTable, Footer, Static
 
+from gcs_tui.context import GcsContext
 from gcs_tui.geo import distance_m, fmt_distance, fmt_duration, next_item
 from gcs_tui.missions import MissionFileError, MissionItem, load_mission_file
-from gcs_tui.context import GcsContext
 from gcs_tui.screens.base import GcsScreen, LinkBanner
 from gcs_tui.screens.modals import ConfirmScreen, PathSuggester, PromptScreen
 from gcs_tui.store import VehicleView
@@ -93,7 +93,8 @@ class MissionScreen(GcsScreen):
                        ("alt m", 6), ("p1 p2 p3 p4", 22)]  # fmt: skip
         else:
             columns = [("", 2), ("#", 4), ("command", 14), ("frame", 8), ("lat", 12),
-                       ("lon", 12), ("alt m", 8), ("p1", 7), ("p2", 7), ("p3", 7), ("p4", 7)]  # fmt: skip
+                       ("lon", 12), ("alt m", 8)]  # fmt: skip
+            columns += [("p1", 7), ("p2", 7), ("p3", 7), ("p4", 7)]
         for key, width in columns:
             t.add_column(key, key=key or "state", width=width)
         if self.items is not None:
@@ -136,7 +137,9 @@ class MissionScreen(GcsScreen):
             f"reached: {reached}\n{self._note}"
         )
         if v.stale:
-            text = "[$text-disabled]STALE (link lost)  " + escape(Text.from_markup(text).plain) + "[/]"
+            text = (
+                "[$text-disabled]STALE (link lost)  " + escape(Text.from_markup(text).plain) + "[/]"
+            )
         self.query_one("#mstatus", Static).update(text)
 
     def note(self, text: str, style: str = "") -> None:
@@ -223,8 +226,12 @@ class MissionScreen(GcsScreen):
                 self.upload_file(Path(path))
 
         self.app.push_screen(
-            PromptScreen("Upload mission file (.plan or QGC WPL)", "", check,
-                         suggester=PathSuggester((".plan", ".waypoints", ".txt"))),
+            PromptScreen(
+                "Upload mission file (.plan or QGC WPL)",
+                "",
+                check,
+                suggester=PathSuggester((".plan", ".waypoints", ".txt")),
+            ),
             done,
         )
 

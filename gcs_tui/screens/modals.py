@@ -12,15 +12,17 @@ from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.screen import ModalScreen
-from textual.widgets import Button, Input, Label, Markdown, OptionList, Static
 from textual.suggester import Suggester
+from textual.widgets import Button, Input, Label, Markdown, OptionList, Static
 from textual.widgets.option_list import Option
 
 MODAL_CSS = """
 ConfirmScreen, PromptScreen, ModeScreen, HelpScreen { align: center middle; }
-#dialog { width: 64; max-width: 100%; height: auto; max-height: 90%; border: thick $warning; background: $surface;
+#dialog { width: 64; max-width: 100%; height: auto; max-height: 90%; border: thick $warning;
+          background: $surface;
           padding: 1 2; }
-#dialog.help { width: 100%; max-width: 96; height: 100%; max-height: 100%; border: thick $primary; padding: 0 1; }
+#dialog.help { width: 100%; max-width: 96; height: 100%; max-height: 100%;
+               border: thick $primary; padding: 0 1; }
 #dialog Label { width: 100%; margin-bottom: 1; }
 #dialog .error { color: $error; height: auto; }
 #dialog Horizontal { height: auto; }
@@ -165,15 +167,18 @@ class ModeScreen(ModalScreen[str | None]):
     BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "cancel", "cancel")]
     DEFAULT_CSS = MODAL_CSS
 
-    def __init__(self, modes: tuple[str, ...], current: str) -> None:
+    def __init__(
+        self, modes: tuple[str, ...], current: str, labels: dict[str, str] | None = None
+    ) -> None:
         super().__init__()
         self.modes = modes
         self.current = current
+        self.labels = labels or {}
 
     def compose(self) -> ComposeResult:
         with Vertical(id="dialog"):
             yield Label(f"Flight mode (now {self.current}); Enter selects, Escape cancels")
-            yield OptionList(*[Option(m, id=m) for m in self.modes], id="modes")
+            yield OptionList(*[Option(self.labels.get(m, m), id=m) for m in self.modes], id="modes")
 
     def on_mount(self) -> None:
         ol = self.query_one(OptionList)

@@ -16,8 +16,8 @@ from textual.containers import Horizontal, Vertical
 from textual.screen import ModalScreen
 from textual.widgets import Footer, Static
 
-from gcs_tui.errors import TransactionError
 from gcs_tui.context import GcsContext
+from gcs_tui.errors import TransactionError
 from gcs_tui.screens.base import GcsScreen, LinkBanner
 from gcs_tui.screens.modals import PromptScreen
 from gcs_tui.store import VehicleView

@@ -10,6 +10,7 @@ from textual.binding import Binding, BindingType
 from textual.markup import escape
 from textual.widgets import DataTable, Footer, Input, Static
 
+from gcs_tui.context import GcsContext
 from gcs_tui.link import ParamSetResult
 from gcs_tui.params import (
     ParamFileError,
@@ -19,7 +20,6 @@ from gcs_tui.params import (
     save_params,
     validate_value,
 )
-from gcs_tui.context import GcsContext
 from gcs_tui.screens.base import GcsScreen, LinkBanner
 from gcs_tui.screens.modals import PromptScreen
 from gcs_tui.store import VehicleView
@@ -55,6 +55,7 @@ class ParamsScreen(GcsScreen):
         super().__init__(ctx)
         self._shown: dict[str, float] = {}
         self._meta_shown = 0
+        self._meta_boot: int | None = None
         self._filter = ""
         self._requested = False
         self._boot = 0
@@ -93,6 +94,16 @@ class ParamsScreen(GcsScreen):
         if not self._requested and v.connected and v.param_count is None and self.ctx.client:
             self._requested = True
             self.ctx.run_txn("download parameters", self.ctx.client.params.fetch)
+        if self._meta_boot != v.boot_epoch and v.connected and self.ctx.client is not None:
+            self._meta_boot = v.boot_epoch
+            self.ctx.run_txn(
+                "parameter metadata",
+                self.ctx.client.params.fetch_metadata,
+                lambda n: self.ctx.log_line(6, f"parameter metadata: {n} parameters described"),
+                quiet=True,
+                on_error=lambda e: self.ctx.log_line(6, f"no parameter metadata: {e}"),
+                report_errors=False,
+            )
         params = self.ctx.store.params()
         meta = self.ctx.store.param_meta()
         t = self.query_one(DataTable)

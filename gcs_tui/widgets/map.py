@@ -8,6 +8,7 @@ highlighted), the go-here cursor (+) and the vehicle (an arrow along its heading
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -181,7 +182,7 @@ def render_map(scene: MapScene, vp: Viewport) -> list[list[Run]]:
     for a, b in zip(scene.trail, scene.trail[1:], strict=False):
         cv.line(a, b, "grey42" if dim else "#5f87af")
     path = [(n, e) for _, n, e in scene.mission]
-    for i, (a, b) in enumerate(zip(path, path[1:], strict=False)):
+    for i, (a, b) in enumerate(itertools.pairwise(path)):
         seq_b = scene.mission[i + 1][0]
         ahead = scene.current_seq is not None and seq_b >= scene.current_seq
         cv.line(a, b, "#ffd75f" if ahead else "#8a7a3a")
@@ -191,7 +192,7 @@ def render_map(scene: MapScene, vp: Viewport) -> list[list[Run]]:
     for p in scene.rally:
         cv.mark(p, "R", f"bold #87d787 {BG}")
     if scene.home is not None:
-        cv.mark(scene.home, "H", f"bold #ffffff on #005f87")
+        cv.mark(scene.home, "H", "bold #ffffff on #005f87")
     if scene.cursor is not None:
         cv.mark(scene.cursor, "+", f"bold #ff5fff {BG}")
     if scene.vehicle is not None:

@@ -190,7 +190,8 @@ class AttitudePanel(Static):
         ]
         pos = "—"
         if v.north_m is not None and v.east_m is not None:
-            pos = f"N{v.north_m:+.1f} E{v.east_m:+.1f}"
+            fmt = "+.1f" if max(abs(v.north_m), abs(v.east_m)) < 10 else "+.0f"
+            pos = f"N{v.north_m:{fmt}} E{v.east_m:{fmt}}"  # fits its 13 columns
         rows.append(("gs", _num(v.groundspeed_m_s, ".2f", " m/s"), "pos", pos))
         if v.lat_deg is not None and v.lon_deg is not None:
             rows.append(("lat/lon", f"{v.lat_deg:.6f}", f"{v.lon_deg:.6f}", heading(v.heading_deg)))

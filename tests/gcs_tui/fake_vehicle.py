@@ -111,7 +111,9 @@ class FakeVehicle:
                     return
                 self.mav.command_ack_send(m.command, 0)
                 for i, (name, custom, props) in enumerate(self.modes, start=1):
-                    self.mav.available_modes_send(len(self.modes), i, 0, custom, props, name.encode())
+                    self.mav.available_modes_send(
+                        len(self.modes), i, 0, custom, props, name.encode()
+                    )
                 return
             if m.command == 176 and int(m.param2) in self.deny_modes:
                 self.mav.statustext_send(4, self.deny_modes[int(m.param2)].encode())

@@ -15,12 +15,12 @@ from pathlib import Path
 
 import pytest
 from pymavlink import mavutil
-from textual.widgets import DataTable, Input, Static
+from textual.widgets import DataTable, Input, OptionList, Static
 
 from gcs_tui.app import GcsApp, in_air
 from gcs_tui.connection import parse_connection
 from gcs_tui.link import MavClient
-from gcs_tui.screens.modals import ConfirmScreen
+from gcs_tui.screens.modals import ConfirmScreen, PromptScreen
 from gcs_tui.store import TelemetryStore
 from tests.e2e.conftest import REPO, sitl_factory  # noqa: F401  (fixture)
 
@@ -90,7 +90,9 @@ async def test_arm_mode_change_and_disarm(sitl_factory):  # noqa: F811
         assert await until(pilot, lambda: view(app).armed, 5.0)
         await pilot.press("m")
         await pilot.pause(0.2)
-        await pilot.press("down", "down", "enter")  # STABILIZED -> ACRO -> ALTCTL
+        # the vehicle's own list (AVAILABLE_MODES): Manual, Stabilized, Altitude, Position, …
+        assert await until(pilot, lambda: bool(app.screen.query(OptionList)), 2.0)
+        await pilot.press("down", "enter")  # Stabilized -> Altitude (ALTCTL)
         assert await until(pilot, lambda: view(app).mode == "ALTCTL", 5.0)
         on_pad = not in_air(view(app))
         await pilot.press("D")
@@ -102,7 +104,7 @@ async def test_arm_mode_change_and_disarm(sitl_factory):  # noqa: F811
             await pilot.press("y")
             assert await until(pilot, lambda: not view(app).armed, 5.0)
         texts = [ln.text for ln in app.store.messages_after(0)]
-        assert "ARM/DISARM: ACCEPTED" in texts and "SET MODE: ACCEPTED" in texts
+        assert "arm: done" in texts and "mode Altitude: done" in texts
 
 
 @pytest.mark.asyncio
@@ -131,9 +133,16 @@ async def test_parameter_edit_round_trip_and_refusal(sitl_factory):  # noqa: F81
             assert await until(pilot, lambda: "confirmed" in str(status.render()), 5.0)
             assert read_param(conn, "MIS_TAKEOFF_ALT") == pytest.approx(7.5)
             assert table.get_cell("MIS_TAKEOFF_ALT", "value") == "7.5"
+            # the vehicle's published metadata (COMPONENT_METADATA + MAVLink FTP): range shown,
+            # and a value outside it refused in the dialog before anything is sent
+            assert await until(pilot, lambda: "MIS_TAKEOFF_ALT" in app.store.param_meta(), 15.0)
+            assert await until(pilot, lambda: table.get_cell("MIS_TAKEOFF_ALT", "units") == "m")
             await edit("1000")  # outside the vehicle's 0.5..100 m range
-            assert await until(pilot, lambda: "REFUSED" in str(status.render()), 5.0)
-            assert "kept 7.5" in str(status.render())
+            await pilot.pause(0.3)
+            assert isinstance(app.screen, PromptScreen)
+            assert "at most 100 m" in str(app.screen.query_one("#error", Static).render())
+            assert "range 0.5…100 m" in str(app.screen.query_one("#details", Static).render())
+            await pilot.press("escape")
             assert read_param(conn, "MIS_TAKEOFF_ALT") == pytest.approx(7.5)
     finally:
         conn.close()

@@ -132,7 +132,7 @@ async def test_link_lost_greys_the_panels_instead_of_live_colours(live):
         spans = [str(s.style) for s in getattr(rendered, "spans", [])]
         assert not any("red" in s or "green" in s for s in spans)  # no live ARMED / ready
         assert "STALE" in text_of(app.screen.query_one(LinkBanner))
-        assert "LINK LOST" in [a for a in app.alerts][0]
+        assert "LINK LOST" in next(iter(app.alerts))
 
 
 @pytest.mark.asyncio
@@ -217,7 +217,7 @@ async def test_the_internals_screen_gives_the_debug_rate_back_when_left_and_on_q
 # ------------------------------------------------------------------ 5. parameters
 @pytest.mark.asyncio
 async def test_parameter_refusal_shows_the_vehicles_reason(live):
-    app, vehicle = live
+    app, _vehicle = live
     async with app.run_test(size=(120, 40)) as pilot:
         await pilot.press("3")
         table = app.screen.query_one(DataTable)
@@ -248,26 +248,34 @@ async def test_a_digit_typed_at_once_replaces_the_value_and_enter_never_sends_em
         await pilot.press("enter")
         await pilot.pause(0.2)
         assert isinstance(app.screen, PromptScreen)  # refused: still open
-        assert "type a value" in text_of(app.screen.query_one("#error", Static)) or \
-            "enter a number" in text_of(app.screen.query_one("#error", Static))
+        assert "type a value" in text_of(
+            app.screen.query_one("#error", Static)
+        ) or "enter a number" in text_of(app.screen.query_one("#error", Static))
         assert not vehicle.of_type("PARAM_SET")
 
 
 # ------------------------------------------------------------------ 6. small terminals
 @pytest.mark.asyncio
 @pytest.mark.parametrize("size", SIZES)
-async def test_footer_shows_help_and_quit(live, size):
+async def test_footer_shows_help_and_quit_on_every_screen(live, size):
     app, _ = live
     async with app.run_test(size=size) as pilot:
-        await pilot.pause(0.3)
-        footer = app.screen.query_one(Footer)
-        keys = [k.key for k in footer.query("FooterKey") if visible(app, k)]
-        assert "question_mark" in keys and "q" in keys, keys
+        for screen in "1234567":
+            await pilot.press(screen)
+
+            def keys() -> list[str]:
+                footer = app.screen.query_one(Footer)
+                return [k.key for k in footer.query("FooterKey") if visible(app, k)]
+
+            assert await until(pilot, lambda: "question_mark" in keys() and "q" in keys()), (
+                screen,
+                keys(),
+            )
 
 
 @pytest.mark.asyncio
 async def test_mission_table_keeps_every_parameter_at_80_columns(live):
-    app, vehicle = live
+    app, _vehicle = live
     async with app.run_test(size=(80, 24)) as pilot:
         assert await until(pilot, lambda: connected(app))
         await pilot.press("4")
@@ -316,7 +324,7 @@ async def test_mode_menu_lists_the_vehicles_available_modes_and_a_refusal_is_log
 
 @pytest.mark.asyncio
 async def test_takeoff_prompt_typing_replaces_the_default(live):
-    app, vehicle = live
+    app, _vehicle = live
     async with app.run_test(size=(120, 40)) as pilot:
         assert await until(pilot, lambda: connected(app))
         await pilot.press("t", "1", "2")

@@ -110,3 +110,32 @@ def test_offboard_with_nudged_target(snap_compare, idle_client):
 def test_dashboard_in_an_80x24_terminal(snap_compare):
     """Narrow and short: one-line link bar, no horizon column, roll and pitch plots only."""
     assert snap_compare(recorded_app(), terminal_size=(80, 24), run_before=settle)
+
+
+# The confirm dialogs: both buttons drawn, Cancel focused (issue 12: only the red button was
+# drawn, and Enter answered yes). Checked at the two sizes a pilot uses.
+@pytest.mark.parametrize("size", [(80, 24), (120, 40)], ids=["80x24", "120x40"])
+def test_confirm_quit_while_armed(snap_compare, size):
+    assert snap_compare(recorded_app(), press=["q"], terminal_size=size, run_before=settle)
+
+
+@pytest.mark.parametrize("size", [(80, 24), (120, 40)], ids=["80x24", "120x40"])
+def test_confirm_force_disarm_in_the_air(snap_compare, idle_client, size):
+    app = recorded_app(idle_client, idle_client.store)
+    idle_client.store.ingest(mavlink2.MAVLink_extended_sys_state_message(0, 2), END_S)
+    assert snap_compare(app, press=["D"], terminal_size=size, run_before=settle)
+
+
+@pytest.mark.parametrize("size", [(80, 24), (120, 40)], ids=["80x24", "120x40"])
+def test_confirm_clear_mission(snap_compare, idle_client, size):
+    app = recorded_app(idle_client, idle_client.store)
+
+    async def ask(pilot) -> None:
+        await pilot.press("4")
+        await pilot.pause(0.1)
+        app.screen.show_items(load_mission_file(DATA / "square.plan"))
+        app.screen.note("4 items")  # fixed text: the auto-download's progress note varies
+        await pilot.press("c")
+        await pilot.pause(0.3)
+
+    assert snap_compare(app, terminal_size=size, run_before=ask)
