@@ -380,6 +380,11 @@ class GcsApp(App):
         if v.autopilot is None:
             self.notify("no vehicle yet", severity="warning")
             return
+        if not v.available_modes and self.client is not None and v.connected:
+            try:  # ask again: the list fills the menu the next time it is opened
+                self.client.commands.request_available_modes()
+            except (TransactionError, OSError):
+                pass
         modes = self.mode_names(v)
         if not modes:
             self.notify("this vehicle offers no known modes", severity="warning")

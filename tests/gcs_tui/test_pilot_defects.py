@@ -305,6 +305,8 @@ async def test_mode_menu_lists_the_vehicles_available_modes_and_a_refusal_is_log
                      ("Acro", 5 << 16, 0), ("Internal", 9 << 16, 2)]  # fmt: skip
     vehicle.deny_modes = {5: "Acro: not available on this vehicle"}
     async with app.run_test(size=(120, 40)) as pilot:
+        assert await until(pilot, lambda: connected(app))
+        app.client.commands.request_available_modes()  # the first ask may precede the list
         assert await until(pilot, lambda: len(app.store.view(app.clock()).available_modes) == 4)
         await pilot.press("m")
         assert await until(pilot, lambda: bool(app.screen.query(OptionList)))
