@@ -147,8 +147,9 @@ async def bench_live(seconds: float = 10.0) -> None:
         async with app.run_test(size=(120, 40)) as pilot:
             while not store.view(time.monotonic()).connected:
                 await pilot.pause(0.1)
-            await asyncio.to_thread(client.set_message_interval, 30, 250.0)  # ATTITUDE
-            await asyncio.to_thread(client.set_message_interval, 83, 250.0)  # ATTITUDE_TARGET
+            await asyncio.to_thread(client.commands.set_message_interval, 30, 250.0)  # ATTITUDE
+            # ATTITUDE_TARGET
+            await asyncio.to_thread(client.commands.set_message_interval, 83, 250.0)
             await pilot.pause(1.0)
             await measure(app, store, seconds, "live emulator")
     finally:

@@ -17,9 +17,11 @@ from dataclasses import dataclass
 
 from pymavlink import mavutil
 
-MAV_AUTOPILOT_PX4 = 12
-MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
-MAV_MODE_FLAG_SAFETY_ARMED = 128
+from gcs_tui.mav import (
+    MAV_AUTOPILOT_PX4,
+    MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+    MAV_MODE_FLAG_SAFETY_ARMED,
+)
 
 # PX4 main modes and AUTO sub modes (px4_custom_mode.h).
 PX4_MAIN = {

@@ -14,7 +14,6 @@ from pathlib import Path
 
 from gcs_tui.store import ParamEntry
 
-MAV_PARAM_TYPE_REAL32 = 9
 # MAV_PARAM_TYPE -> (min, max) for the integer types
 _INT_RANGES = {
     1: (0, 2**8 - 1),

@@ -8,7 +8,7 @@ from rich.text import Text
 from textual.binding import Binding, BindingType
 from textual.css.query import NoMatches
 from textual.screen import Screen
-from textual.widgets import Static
+from textual.widgets import Footer, Static
 
 from gcs_tui.context import GcsContext
 from gcs_tui.store import VehicleView
@@ -58,7 +58,7 @@ def no_vehicle_hint(where: str, waited_s: float) -> str:
         )
     else:
         how = f"sending to {where}: is the vehicle on? is that the right address and port?"
-    return f"no vehicle heartbeat after {waited_s:.0f} s — {how}"
+    return f"waiting for a vehicle heartbeat ({waited_s:.0f} s) — {how}"
 
 
 def stale_text(t: Text) -> Text:
@@ -90,6 +90,15 @@ class GcsScreen(Screen):
         super().__init__()
         self.ctx = ctx
         self._started_s = ctx.clock()
+        self._footer_filled = False
+
+    def _fill_footer(self) -> None:
+        """Until the footer shows its keys, ask it again (see on_screen_resume)."""
+        for footer in self.query(Footer):
+            if footer.children:
+                self._footer_filled = True
+            else:
+                self.refresh_bindings()
 
     def on_screen_resume(self) -> None:
         # The footer fills itself on a bindings change; a screen that focuses a widget while
@@ -100,6 +109,8 @@ class GcsScreen(Screen):
         if not self.is_mounted:
             return
         try:
+            if not self._footer_filled:
+                self._fill_footer()
             self.set_class(v.stale, "stale")
             for banner in self.query(LinkBanner):
                 banner.show(

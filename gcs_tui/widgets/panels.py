@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from rich.text import Text
+from textual.markup import escape as escape_markup
 from textual.widgets import Static
 
 from gcs_tui.geo import distance_m, fmt_distance, fmt_duration
@@ -264,16 +265,34 @@ class PlotView(LinesWidget):
         """Store windows for this plot's series (from TelemetryStore.window) at ``now_s``."""
         self._data = data
         self._now = now_s
-        legend = []
+        parts = []  # (plain text, colour) of each series' legend
         for i, (key, label) in enumerate(self.series):
             d = data.get(key)
             last = "—" if d is None or len(d[1]) == 0 else _legend_value(d[1][-1])
             ref = None if self.reference is None else self.reference.get(key)
             if ref and d is not None and len(d[1]):
                 last += f" ({(d[1][-1] - ref) / abs(ref) * 100.0:+.1f}%)"
-            color = SERIES_COLORS[i % len(SERIES_COLORS)]
-            legend.append(f"[{color}]━ {label} {last}[/]")
-        subtitle = "  ".join(legend) + f"  [#808080]{self.unit}, {self.window_s:.0f} s[/]"
+            parts.append((f"━ {label} {last}", SERIES_COLORS[i % len(SERIES_COLORS)]))
+        tail = f"{self.unit}, {self.window_s:.0f} s".lstrip(", ")
+        room = max(8, self.size.width - 6) if self.size.width else 200
+        # Too long for the border: drop the unit/window note, then the percentages, then
+        # shorten labels, so every series keeps its value instead of an ellipsis at the end.
+        texts = [t for t, _ in parts]
+        if len("  ".join(texts)) + len(tail) + 2 > room:
+            tail = ""
+        if len("  ".join(texts)) > room:  # shorter labels (values and changes stay)
+            texts = [
+                t.replace(f"━ {lab} ", f"━ {lab[:4]} ", 1)
+                for t, (_, lab) in zip(texts, self.series, strict=True)
+            ]
+        sep = "  "
+        if len(sep.join(texts)) > room:  # compact: "━s0 +4.455 +2.3%"
+            texts = [t.replace("━ ", "━", 1).replace(" (", " ").rstrip(")") for t in texts]
+            sep = " "
+        if len(sep.join(texts)) > room:  # then the changes in percent go
+            texts = [t.split(" ")[0] + " " + t.split(" ")[1] for t in texts]
+        legend = [f"[{c}]{escape_markup(t)}[/]" for t, (_, c) in zip(texts, parts, strict=True)]
+        subtitle = sep.join(legend) + (f"  [#808080]{escape_markup(tail)}[/]" if tail else "")
         if subtitle != self.border_subtitle:
             self.border_subtitle = subtitle
         self.invalidate()

@@ -380,7 +380,8 @@ async def test_internals_legends_show_how_far_adaptation_moved():
         await pilot.press("2")
         await pilot.pause(0.3)
         plots = {p.title: p for p in app.screen.query("PlotView")}
-        assert "s0 +4.455 (+2.3%)" in str(plots["roll: RST S"].border_subtitle)
+        legend = str(plots["roll: RST S"].border_subtitle)
+        assert "s0 +4.455" in legend and "+2.3%" in legend  # compact when the plot is narrow
         assert "%" not in str(plots["roll: fuzzy gains"].border_subtitle)
 
 

@@ -48,7 +48,7 @@ def ftp(op: int, session: int = 0, data: bytes = b"", offset: int = 0, size: int
 
 def answer(msg) -> tuple:
     raw = bytes(msg.payload)
-    seq, session, op, size, req, burst, _, offset = HEAD.unpack_from(raw)
+    _seq, session, op, size, req, burst, _, offset = HEAD.unpack_from(raw)
     return op, req, session, offset, raw[HEAD.size : HEAD.size + size], burst
 
 

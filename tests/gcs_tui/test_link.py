@@ -56,6 +56,11 @@ def test_arm_is_acknowledged_and_the_gcs_heartbeats(pair):
 
 def test_a_lost_ack_is_retried_with_confirmation_counted_up(pair):
     client, vehicle = pair
+    # the client's own first requests (home position, mode list) must not take the dropped ack
+    assert wait_for(
+        lambda: len([m for m in vehicle.of_type("COMMAND_LONG") if m.command == 512]) >= 2
+    )
+    time.sleep(0.2)
     vehicle.drop_acks = 1
     assert client.commands.command_long(400, (1.0,), timeout_s=0.2) == 0
     sent = [m for m in vehicle.of_type("COMMAND_LONG") if m.command == 400]
