@@ -244,3 +244,22 @@ def test_serial_link_over_a_pty_pair():
         client.close()
         os.close(master)
         os.close(slave)
+
+
+def test_the_link_records_what_it_receives_as_a_tlog_that_replays(tmp_path):
+    from gcs_tui.replay import read_tlog
+
+    port = free_port()
+    path = tmp_path / "flight.tlog"
+    store = TelemetryStore()
+    client = MavClient(parse_connection(f"udpin:127.0.0.1:{port}"), store, log_path=path)
+    client.start()
+    try:
+        with FakeVehicle(port):
+            assert wait_for(lambda: store.type_counts().get("HEARTBEAT", 0) >= 3)
+    finally:
+        client.close()
+    msgs = read_tlog(path)
+    assert [m.get_type() for _, m in msgs].count("HEARTBEAT") >= 3
+    times = [t for t, _ in msgs]
+    assert times == sorted(times) and abs(times[-1] - time.time()) < 60
