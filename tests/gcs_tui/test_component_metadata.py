@@ -70,15 +70,21 @@ def read_file(svc, router, path: str) -> bytes:
 def test_parameter_metadata_carries_units_range_default_description_and_values():
     doc = parameter_metadata(DEFAULT_DEFS)
     by = {p["name"]: p for p in doc["parameters"]}
-    ctl = by["CTL_TYPE"]
-    assert ctl["type"] == "Int32" and ctl["default"] == 0 and ctl["max"] == 1
+    defs = {d.name: d for d in DEFAULT_DEFS}
+    ctl, ctl_def = by["CTL_TYPE"], defs["CTL_TYPE"]
+    assert ctl["type"] == "Int32" and ctl["default"] == ctl_def.default
+    assert ctl["max"] == ctl_def.max and ctl["max"] >= 1
     assert {"value": 1, "description": "arst"} in ctl["values"]
-    slow = by["CTL_POLE_SLOW"]
-    assert (slow["units"], slow["min"], slow["max"], slow["default"]) == ("rad/s", 1, 30, 6)
-    assert slow["shortDesc"]
+    slow, sd = by["CTL_POLE_SLOW"], defs["CTL_POLE_SLOW"]
+    assert (slow["units"], slow["min"], slow["max"], slow["default"]) == (
+        "rad/s", sd.min, sd.max, sd.default,
+    )  # fmt: skip
+    assert slow["shortDesc"] == sd.description
     meta = parse_parameter_metadata(json.dumps(doc))
-    assert meta["CTL_POLE_SLOW"].range_text() == "1…30"
-    assert meta["CTL_POLE_SLOW"].check(50.0) == "CTL_POLE_SLOW must be at most 30 rad/s"
+    assert meta["CTL_POLE_SLOW"].range_text() == f"{sd.min:g}…{sd.max:g}"
+    assert (
+        meta["CTL_POLE_SLOW"].check(sd.max + 1) == f"CTL_POLE_SLOW must be at most {sd.max:g} rad/s"
+    )
     assert meta["CTL_TYPE"].value_label(1.0) == "arst"
 
 
