@@ -187,8 +187,7 @@ class ComponentMetadataService:
             return True
         if op == OP_RESET:
             self._sessions.clear()
-            self._reply(peer, seq, session, OP_ACK, op, b"")
-            return True
+            return False  # answered (NAK) by housekeeping, as before: MAVProxy's fallback path
         return False
 
     def _reply(
