@@ -34,6 +34,15 @@ class FakeLink:
         """Nothing to release: the fake link holds no socket."""
 
 
+def poll_all(router, now_s: float = 0.0) -> int:
+    """Poll until the router's fake links and backlog are empty. One poll handles only its
+    input budget (0.5 ms of wall time), which a loaded machine spends on one datagram."""
+    n = router.poll(now_s)
+    while router._backlog or any(getattr(lk, "inbox", None) for lk in router.links):
+        n += router.poll(now_s)
+    return n
+
+
 class RecordingRouter(Router):
     """A router whose sends are recorded as (message, peer) instead of hitting a socket."""
 

@@ -154,7 +154,7 @@ def test_listening_on_a_port_in_use_is_a_clear_error():
 
 
 def test_a_service_that_raises_is_contained_and_counted():
-    from .conftest import FakeLink
+    from .conftest import FakeLink, poll_all
 
     class Broken:
         def handle(self, msg, peer):
@@ -169,7 +169,7 @@ def test_a_service_that_raises_is_contained_and_counted():
     r.on_error = errors.append
     r.services.extend([Broken(), Echo(r)])
     link.inbox = [(Encoder(255).encode(M.MAVLink_ping_message(1, 1, 0, 0)), ("a", 1))] * 2
-    r.poll(0.0)
+    poll_all(r, 0.0)
     assert r.stats.handler_errors == 2 and "Broken failed on PING" in errors[0]
 
 

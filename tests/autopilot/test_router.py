@@ -5,7 +5,7 @@ import os
 from autopilot.mavlink.codec import Encoder, M
 from autopilot.mavlink.router import MAX_PENDING, Router
 
-from .conftest import FakeLink
+from .conftest import FakeLink, poll_all
 
 
 class FakeClock:
@@ -53,7 +53,7 @@ def test_garbage_from_many_ports_makes_nobody_a_peer():
     # destinations (SYS_STATUS load 84 -> 145 permille).
     r, link, _sink, _ = _router()
     link.inbox = [(os.urandom(40), ("10.0.0.9", 20000 + i)) for i in range(40)]
-    r.poll(0.0)
+    poll_all(r, 0.0)
     assert r.peers == {}
     r.send(M.MAVLink_heartbeat_message(15, 12, 0, 0, 3, 3))
     assert link.sent == []  # nobody to send to
@@ -66,7 +66,7 @@ def test_a_valid_frame_makes_a_peer_and_silence_expires_it():
     expired = []
     r.on_peer_expired.append(expired.append)
     link.inbox = [(_ping(), ("10.0.0.9", 30000))]
-    r.poll(0.0)
+    poll_all(r, 0.0)
     (peer,) = r.peers.values()
     assert sink.got == [("PING", peer)]
     r.send(M.MAVLink_heartbeat_message(15, 12, 0, 0, 3, 3))
@@ -75,12 +75,12 @@ def test_a_valid_frame_makes_a_peer_and_silence_expires_it():
     r.expire()
     assert len(r.peers) == 1  # not yet
     link.inbox = [(_ping(), ("10.0.0.9", 30000))]  # it speaks again: the clock restarts
-    r.poll(1.0)
+    poll_all(r, 1.0)
     clock.t += 4.0
     r.expire()
     assert len(r.peers) == 1
     clock.t += 1.5
-    r.poll(2.0)  # poll looks for silent peers about once a second
+    poll_all(r, 2.0)  # poll looks for silent peers about once a second
     assert r.peers == {} and expired == [peer] and r.stats.expired == 1
     frames = r.rx_counters().frames
     assert frames == 2  # an expired peer's counters stay in the totals
@@ -97,7 +97,7 @@ def test_our_own_looped_back_frames_make_nobody_a_peer():
     r, link, sink, _ = _router()
     own = Encoder(1, 1).encode(M.MAVLink_heartbeat_message(15, 12, 0, 0, 3, 3))
     link.inbox = [(own, ("10.0.0.1", 5000))]
-    r.poll(0.0)
+    poll_all(r, 0.0)
     assert r.peers == {} and sink.got == []
 
 

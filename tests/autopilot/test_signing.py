@@ -7,7 +7,7 @@ from autopilot.mavlink.codec import Decoder, M
 from autopilot.mavlink.router import Router
 from autopilot.mavlink.signing import SigningError, load_key, setup_signing, signing_timestamp
 
-from .conftest import FakeLink
+from .conftest import FakeLink, poll_all
 
 KEY = hashlib.sha256(b"correct horse").digest()
 
@@ -64,7 +64,7 @@ def _router(clock=None, datagram=True):
 
 def _feed(r, link, frame, addr):
     link.inbox = [(frame, addr)]
-    r.poll(0.0)
+    poll_all(r, 0.0)
 
 
 def test_signed_frames_pass_unsigned_and_wrong_key_are_dropped():
@@ -75,7 +75,7 @@ def test_signed_frames_pass_unsigned_and_wrong_key_are_dropped():
         (_frame(_client(None)), ("b", 2)),
         (_frame(_client(hashlib.sha256(b"wrong").digest())), ("c", 3)),
     ]
-    r.poll(0.0)
+    poll_all(r, 0.0)
     assert sink.got == ["PING"]
     assert r.rx_counters().bad_signature == 2
 
@@ -151,7 +151,7 @@ def test_a_serial_link_is_the_secure_channel_for_unsigned_frames_and_setup_signi
     new_key = hashlib.sha256(b"from mavproxy").digest()
     setup = M.MAVLink_setup_signing_message(1, 1, list(new_key), 0)
     link.inbox = [(_frame(_client(None), setup), "/dev/pty")]
-    r.poll(0.0)
+    poll_all(r, 0.0)
     assert signing.key == new_key and load_key(key_file) == new_key
     assert key_file.stat().st_mode & 0o777 == 0o600
     r.send(M.MAVLink_heartbeat_message(15, 12, 0, 0, 3, 3))
@@ -159,7 +159,7 @@ def test_a_serial_link_is_the_secure_channel_for_unsigned_frames_and_setup_signi
     verifier.mav.signing.secret_key = new_key
     assert [m.get_type() for m in verifier.feed(link.sent[-1][0], datagram=False)] == ["HEARTBEAT"]
     link.inbox = [(_frame(_client(None)), "/dev/pty")]  # unsigned on serial: accepted
-    r.poll(0.0)
+    poll_all(r, 0.0)
     assert sink.got == ["PING"]
 
 
