@@ -28,6 +28,7 @@ import os
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from autopilot.core import FlightMode
 from autopilot.parameters import ParamStore
@@ -67,19 +68,23 @@ def default_log_dir(params_path: Path | None) -> Path:
 class FlightLogger:
     """Opens a ULog at arming, samples the vehicle every :data:`LOG_PERIOD_S` of simulated
     time, closes it at disarm. ``vehicle`` is the runtime's vehicle (duck-typed: ``armed``,
-    ``time_s``, ``est``, ``setpoint``, ``sensors``, ``sim``, ``fc``, ``mode``, ``home``,
-    ``w_ref``, ``alpha_cmd``, ``thrust_cmd_n``, ``max_thrust_n``); ``wall_epoch_s()`` the
-    wall time (s since the epoch) used for file names; ``log(text)`` the console log."""
+    ``time_s``, ``est``, ``setpoint``, ``sensors``, ``battery``, ``fc``, ``mode``, ``home``,
+    ``w_ref``, ``alpha_cmd``, ``thrust_cmd_n``, ``max_thrust_n``); ``ground_truth()`` the
+    plant's true state for the groundtruth topic (the SITL bridge's, as PX4 SITL logs it; the
+    flight controller itself never reads it); ``wall_epoch_s()`` the wall time (s since the
+    epoch) used for file names; ``log(text)`` the console log."""
 
     def __init__(
         self,
         vehicle,
         store: ParamStore,
         directory: Path,
+        ground_truth: Callable[[], Any],
         wall_epoch_s: Callable[[], float] = time.time,
         log: Callable[[str], None] = lambda text: None,
     ) -> None:
         self.v = vehicle
+        self.ground_truth = ground_truth
         self.store = store
         self.directory = Path(directory)
         self.wall = wall_epoch_s
@@ -236,7 +241,7 @@ class FlightLogger:
         w.write(t["pos_sp"], us, _NAN, _NAN, z_sp, thr_sp)
         p, vel = e.position_ned_m, e.velocity_ned_m_s
         w.write(t["lpos"], us, *p, *vel, e.euler_rad[2], bool(e.position_valid), True)
-        truth = v.sim.truth()
+        truth = self.ground_truth()
         tp, tv = truth.position_ned_m, truth.velocity_ned_m_s
         w.write(t["gt"], us, *tp, *tv, truth.euler_rad[2], True, True)
         lat, lon, alt = v.home.ned_to_geodetic(*p)
@@ -252,9 +257,9 @@ class FlightLogger:
             w.write(
                 t["bat"],
                 us,
-                truth.battery_voltage_v,
-                truth.battery_current_a,
-                truth.battery_remaining,
+                v.battery.voltage_v,
+                v.battery.current_a,
+                v.battery.remaining,
             )
             w.write(
                 t["status"],

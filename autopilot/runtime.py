@@ -1,8 +1,10 @@
 """Assembly: config -> links, router, services, simulation, vehicle, scheduler; and shutdown.
 
-Order of one tick (all on the scheduler's simulated clock):
+Order of one tick (all on the scheduler's simulated clock; ``autopilot/loop.py``):
   1. input from every link is dispatched to the services (between ticks);
-  2. ``vehicle.control_step`` every Ts (sensors -> estimator -> setpoint -> control -> physics);
+  2. control every Ts: the SITL bridge (``autopilot/sim_io.py``) reads sensors, ESC telemetry
+     and battery, ``vehicle.control_step`` estimates and controls, the bridge applies its
+     ``Actuation`` to the plant;
   3. services' ``tick`` at 100 Hz (parameter streaming, command bookkeeping, missions ...);
   4. ``vehicle.slow_step`` at 20 Hz (landed state, auto-disarm, setpoint-loss failsafes);
   5. telemetry streams whenever one is due.
@@ -17,7 +19,6 @@ from __future__ import annotations
 
 import contextlib
 import gc
-import math
 import os
 import sys
 import time
@@ -39,8 +40,6 @@ from autopilot.parameters import ParamsError, ParamStore
 # station sees the vehicle at once (start to first heartbeat, benchmarks/bench_sitl.py).
 
 REALTIME_PRIORITY = 20  # SCHED_FIFO, below the kernel's own threaded IRQs (50)
-SERVICES_PERIOD_S = 0.01
-SLOW_PERIOD_S = 0.05
 PREARM_PERIOD_S = 1.0
 SEVERITY_NAMES = ("EMERG", "ALERT", "CRIT", "ERROR", "WARN", "NOTICE", "INFO", "DEBUG")
 
@@ -133,27 +132,28 @@ class Runtime:
         )
 
     def _build_vehicle(self) -> None:
-        from simulator import ParamsError as SimParamsError
-        from simulator import Simulation, load_params
+        from autopilot.sim_io import SimBridge, SimSetupError, load_airframe
+        from simulator import Simulation
 
         cfg = self.cfg
-        rate = self.store["CTL_RATE_HZ"]
-        ts = 1.0 / rate
+        ts = 1.0 / self.store["CTL_RATE_HZ"]
         try:
-            p = load_params(cfg.preset, path=cfg.sim_params_path)
-            if not _divides(p.physics_dt_s, ts):
-                # e.g. 400 Hz control (2.5 ms) on a 1 ms physics step: use 0.5 ms
-                p = load_params(
-                    cfg.preset,
-                    path=cfg.sim_params_path,
-                    overrides={"physics_dt_s": _physics_dt_for(ts, p.physics_dt_s)},
-                )
-        except (SimParamsError, OSError, ValueError) as exc:
-            raise StartupError(f"simulator parameters: {exc}") from None
+            p = load_airframe(cfg.preset, cfg.sim_params_path, ts)
+        except SimSetupError as exc:
+            raise StartupError(str(exc)) from None
         from autopilot.vehicle import Vehicle
 
         self.sim = Simulation(p, seed=cfg.seed, noise=bool(self.store["SIM_NOISE"]))
-        self.vehicle = Vehicle(self.sim, self.store, cfg.home, notify=self.notify, ts_s=ts)
+        self.bridge = SimBridge(self.sim, self.store, self.notify)
+        self.vehicle = Vehicle(
+            self.bridge.airframe,
+            self.store,
+            cfg.home,
+            self.bridge.first,
+            notify=self.notify,
+            ts_s=ts,
+        )
+        self.bridge.attach(self.vehicle)
         if self.vehicle.fc is None:
             self.log(f"warning: controller unavailable: {self.vehicle.design_error}")
         # The simulator and FlightControl load their compiled kernels when built; the
@@ -201,6 +201,7 @@ class Runtime:
         self.px4 = install_px4(self)
 
     def _build_scheduler(self) -> None:
+        from autopilot.loop import schedule_flight
         from autopilot.scheduler import Scheduler
 
         r = self.router
@@ -211,11 +212,7 @@ class Runtime:
             fds=r.fileno_list,
         )
         self.scheduler = s
-        self.control_task = s.every(
-            self.vehicle.ts_s, self.vehicle.control_step, "control", measure=True
-        )
-        s.every(SERVICES_PERIOD_S, r.tick, "services")
-        s.every(SLOW_PERIOD_S, self.vehicle.slow_step, "vehicle")
+        self.control_task = schedule_flight(s, self.bridge, self.vehicle, services=r.tick)
         s.every(PREARM_PERIOD_S, self._prearm_announce, "prearm")
         s.add_dynamic(lambda: self.telemetry._next_any, self.telemetry.tick, "telemetry")
         self.px4.schedule(s)
@@ -244,7 +241,9 @@ class Runtime:
 
     def _rate_changed(self, name: str, value: float) -> None:
         ts = 1.0 / value
-        if not _divides(self.scheduler.base_dt_s, ts):
+        from autopilot.scheduler import divides
+
+        if not divides(self.scheduler.base_dt_s, ts):
             self.notify(
                 Severity.NOTICE,
                 f"CTL_RATE_HZ {value:g} needs a finer physics step: applies after restart",
@@ -327,21 +326,6 @@ class Runtime:
             with contextlib.suppress(OSError):  # a link that is already gone is closed enough
                 lk.close()
         self.links = []
-
-
-def _divides(dt_s: float, period_s: float) -> bool:
-    n = round(period_s / dt_s)
-    return n >= 1 and abs(n * dt_s - period_s) <= 1e-9 * period_s
-
-
-def _physics_dt_for(ts_s: float, dt_s: float) -> float:
-    """The largest physics step <= ``dt_s`` that divides the control period ``ts_s``."""
-    n = math.ceil(ts_s / dt_s - 1e-9)
-    while n < 10000:
-        if abs(ts_s / n * n - ts_s) < 1e-12:
-            return ts_s / n
-        n += 1
-    raise ValueError(f"no physics step divides {ts_s}")
 
 
 def main_loop(cfg: Config) -> int:

@@ -235,3 +235,19 @@ class Scheduler:
         """Fraction of wall time spent working (0..1) since start, for SYS_STATUS.load."""
         w = self.stats.wall_s or (self.wall() - self._wall0)
         return min(1.0, self.stats.busy_s / w) if w > 0 else 0.0
+
+
+def divides(dt_s: float, period_s: float) -> bool:
+    """True if ``period_s`` is a whole number of ``dt_s`` steps."""
+    n = round(period_s / dt_s)
+    return n >= 1 and abs(n * dt_s - period_s) <= 1e-9 * period_s
+
+
+def physics_dt_for(ts_s: float, dt_s: float) -> float:
+    """The largest physics step <= ``dt_s`` that divides the control period ``ts_s``."""
+    n = math.ceil(ts_s / dt_s - 1e-9)
+    while n < 10000:
+        if abs(ts_s / n * n - ts_s) < 1e-12:
+            return ts_s / n
+        n += 1
+    raise ValueError(f"no physics step divides {ts_s}")

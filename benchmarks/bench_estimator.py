@@ -29,37 +29,28 @@ from autopilot.navigation.mission_items import MissionStore
 from autopilot.navigation.params import register_params
 from autopilot.navigation.vehicle_navigator import VehicleNavigator
 from autopilot.parameters import ParamStore
-from autopilot.vehicle import ManualInput, OffboardTarget, Vehicle
-from simulator import Simulation, load_params
+from autopilot.sim_io import headless_flight
+from autopilot.vehicle import ManualInput, OffboardTarget
 
 HOME = Home(*DEFAULT_HOME)
-SLOW_EVERY = 5  # slow logic every 50 ms at 100 Hz
 
 
 class Flight:
-    """A vehicle (with the navigator) stepped as the scheduler steps it."""
+    """A vehicle (with the navigator) on the runtime's schedule (autopilot.loop)."""
 
     def __init__(self, noise: bool, seed: int = 7) -> None:
         store = ParamStore()
         register_params(store)
         if noise:
             store.set("SIM_NOISE", 1)
-        self.sim = Simulation(load_params("realistic"), seed=seed, noise=noise)
-        self.v = Vehicle(self.sim, store, HOME)
+        self.flight = headless_flight(seed=seed, noise=noise, store=store, home=HOME)
+        self.sim = self.flight.bridge.sim
+        self.v = self.flight.vehicle
         self.nav = VehicleNavigator(MissionStore(), store, HOME, self.v.notify, None)
         self.v.navigator = self.nav
-        self.k = 0
 
     def run(self, seconds: float, inputs=None) -> None:
-        v = self.v
-        for _ in range(round(seconds / v.ts_s)):
-            t = self.k * v.ts_s
-            if inputs is not None:
-                inputs(t)
-            v.control_step(t)
-            if self.k % SLOW_EVERY == 0:
-                v.slow_step(t)
-            self.k += 1
+        self.flight.run(seconds, inputs)
 
     def exact_state(self) -> None:
         """Feed the controller the simulator's truth (the estimator keeps running aside)."""
@@ -123,7 +114,7 @@ def roll_step(
 
     def rec(t: float) -> None:
         stream(t)
-        rows.append((t - t0, v.sim.truth().euler_rad[0], v.est.euler_rad[0]))
+        rows.append((t - t0, f.sim.truth().euler_rad[0], v.est.euler_rad[0]))
 
     f.run(8.0, rec)
     a = np.degrees(np.array(rows))

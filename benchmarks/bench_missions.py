@@ -62,15 +62,14 @@ def bench_flight() -> None:
     from autopilot.navigation.params import register_params
     from autopilot.navigation.vehicle_navigator import VehicleNavigator
     from autopilot.parameters import ParamStore
-    from autopilot.vehicle import Vehicle
-    from simulator import Simulation, load_params
+    from autopilot.sim_io import headless_flight
 
     home = Home(*DEFAULT_HOME)
-    sim = Simulation(load_params("realistic"), seed=0, noise=True)
     store = ParamStore()
     register_params(store)
     store.set("SIM_NOISE", 1)
-    v = Vehicle(sim, store, home)
+    flight = headless_flight(noise=True, store=store, home=home)
+    v, sim = flight.vehicle, flight.bridge.sim
     ms = MissionStore()
     v.navigator = VehicleNavigator(ms, store, home, v.notify)
     corners = [(0, 0), (40, 0), (40, 40), (0, 40), (0, 0)]
@@ -94,26 +93,19 @@ def bench_flight() -> None:
         )
     items.append(MissionItem(len(items), mi.FRAME_MISSION, mi.NAV_LAND))
     ms.replace(items)
-    t, k = 0.0, 0
     trace = []
 
     def run(sec, until=None):
-        nonlocal t, k
-        for _ in range(round(sec / v.ts_s)):
-            v.control_step(t)
-            t += v.ts_s
-            k += 1
-            if k % 5 == 0:
-                v.slow_step(t)
-                tr = sim.truth()
-                trace.append((t, *tr.position_ned_m, ms.current))
-                if until and until():
-                    return
+        def watch(_flight) -> bool:
+            trace.append((v.time_s, *sim.truth().position_ned_m, ms.current))
+            return bool(until and until())
+
+        flight.run(sec, until=watch)
 
     run(1.0)
     v.set_mode(FlightMode.AUTO_MISSION)
     v.arm()
-    t_start = t
+    t_start = flight.time_s
     w0 = time.perf_counter()
     run(400, until=lambda: not v.armed)
     wall = time.perf_counter() - w0
@@ -133,8 +125,9 @@ def bench_flight() -> None:
                 worst_xt = max(worst_xt, xt)
         prev = (n, e)
     _, n_end, e_end, _, _ = trace[-1]
+    flown = flight.time_s - t_start
     print(
-        f"10-waypoint square (40 m, 10 m alt, 5 m/s, noise on): flight {t - t_start:.1f} s "
+        f"10-waypoint square (40 m, 10 m alt, 5 m/s, noise on): flight {flown:.1f} s "
         f"simulated in {wall:.2f} s wall; worst cross-track {worst_xt:.2f} m; waypoints passed "
         f"within {max(closest):.2f} m (acceptance 2 m); NAV_LAND touched down "
         f"{math.hypot(n_end - pts[-1][0], e_end - pts[-1][1]):.2f} m from the last waypoint"

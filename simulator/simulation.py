@@ -382,6 +382,20 @@ class Simulation:
         )
         return tr
 
+    def rotor_speeds_rad_s(self) -> tuple[float, float, float]:
+        """The rotor speeds now [rad/s]: what the ESCs report (their telemetry is exact here)."""
+        x = self._x
+        i = L.X_W0
+        return (float(x[i]), float(x[i + 1]), float(x[i + 2]))
+
+    def battery(self) -> tuple[float, float, float]:
+        """The battery monitor's reading now: terminal voltage [V], current [A] and the
+        remaining charge (0..1)."""
+        if not self._y_valid:
+            self.truth()  # computes the kernel outputs the readings come from
+        y = self._y
+        return (float(y[L.Y_VBATT]), float(y[L.Y_IBATT]), float(y[L.Y_SOC]))
+
     def sensors(self) -> SensorSample:
         """One reading of every sensor now (noise drawn from the seeded sensor stream)."""
         need = not self._y_valid

@@ -28,7 +28,7 @@ class Px4Services:
             Path(cfg.log_dir) if cfg.log_dir is not None else default_log_dir(cfg.params_path)
         )
         self.log_dir = directory
-        self.logger = FlightLogger(v, rt.store, directory, log=rt.log)
+        self.logger = FlightLogger(v, rt.store, directory, rt.sim.truth, log=rt.log)
         self.log_files = LogFileService(rt.router, self.finished_logs, self._can_erase)
         rt.router.services.append(self.log_files)
         tel = rt.telemetry

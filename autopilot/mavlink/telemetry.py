@@ -349,10 +349,7 @@ class TelemetryService:
             health |= S_GPS
         if v.estimator.aligned:
             health |= S_AHRS
-        if (
-            min(self.store["SIM_MOT1_EFF"], self.store["SIM_MOT2_EFF"], self.store["SIM_MOT3_EFF"])
-            > 0.0
-        ):
+        if v.motors_healthy:  # from the ESC telemetry, as a real autopilot knows it
             health |= S_MOTORS
         if v.battery_remaining() > self.store["BAT_CRIT_THR"]:
             health |= S_BATTERY
@@ -363,7 +360,7 @@ class TelemetryService:
         return present, enabled, health
 
     def sys_status(self) -> M.MAVLink_sys_status_message:
-        tr = self.v.sim.truth()
+        bat = self.v.battery
         present, enabled, health = self.sensor_bits()
         rx = self.router.rx_counters()
         total = rx.frames + rx.dropped
@@ -373,9 +370,9 @@ class TelemetryService:
             enabled,
             health,
             min(1000, int(self.load() * 1000)),
-            int(tr.battery_voltage_v * 1000),
-            int(tr.battery_current_a * 100),
-            max(0, min(100, round(tr.battery_remaining * 100))),
+            int(bat.voltage_v * 1000),
+            int(bat.current_a * 100),
+            max(0, min(100, round(bat.remaining * 100))),
             min(10000, drop),
             min(65535, rx.dropped),
             0,
@@ -393,22 +390,22 @@ class TelemetryService:
         )
 
     def battery_status(self) -> M.MAVLink_battery_status_message:
-        tr = self.v.sim.truth()
-        rem = tr.battery_remaining
+        bat = self.v.battery
+        rem = bat.remaining
         if rem <= self.store["BAT_CRIT_THR"]:
             charge = M.MAV_BATTERY_CHARGE_STATE_CRITICAL
         elif rem <= self.store["BAT_LOW_THR"]:
             charge = M.MAV_BATTERY_CHARGE_STATE_LOW
         else:
             charge = M.MAV_BATTERY_CHARGE_STATE_OK
-        mv = min(65534, int(tr.battery_voltage_v * 1000))
+        mv = min(65534, int(bat.voltage_v * 1000))
         return M.MAVLink_battery_status_message(
             0,
             M.MAV_BATTERY_FUNCTION_ALL,
             M.MAV_BATTERY_TYPE_LIPO,
             INT16_MAX,
             [mv] + [UINT16_MAX] * 9,
-            int(tr.battery_current_a * 100),
+            int(bat.current_a * 100),
             -1,
             -1,
             max(0, min(100, round(rem * 100))),

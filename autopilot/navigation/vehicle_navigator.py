@@ -173,7 +173,6 @@ class VehicleNavigator:
             vehicle.set_mode(out.mode_request)
 
     def _failsafes(self, vehicle: Any) -> None:
-        truth = vehicle.sim.truth()
         if self.link_clock is not None:
             link_now, gcs_last = self.link_clock()
         else:
@@ -185,8 +184,8 @@ class VehicleNavigator:
                 in_air=vehicle.landed_state != ON_GROUND,
                 link_now_s=link_now,
                 gcs_last_heard_s=gcs_last,
-                battery_remaining=float(truth.battery_remaining),
-                rotor_speed_rad_s=tuple(truth.rotor_speed_rad_s),
+                battery_remaining=vehicle.battery.remaining,
+                rotor_speed_rad_s=vehicle.esc_rad_s,
                 rotor_cmd_rad_s=tuple(vehicle.w_ref),
             )
         )

@@ -1,5 +1,9 @@
 """The vehicle: flight modes, arming, landed state, failsafes, and one control sample per
-tick (sensors -> estimator -> setpoint -> FlightControl -> physics).
+tick (sensors -> estimator -> setpoint -> FlightControl -> Actuation).
+
+The vehicle never touches the simulator: ``autopilot/sim_io.py`` reads its inputs (sensors,
+ESC telemetry, battery), hands them to :meth:`Vehicle.control_step` and applies the
+``Actuation`` it returns to the plant.
 
 Modes flown here: MANUAL / STABILIZED / ALTCTL / OFFBOARD (their setpoints:
 ``autopilot/vehicle/setpoints.py``). AUTO modes and POSCTL belong to the navigator: the vehicle
@@ -14,11 +18,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from autopilot.control import (
+    Actuation,
     ControlDesign,
     DesignError,
     FlightControl,
@@ -41,7 +46,11 @@ from autopilot.parameters import ParamStore
 from autopilot.vehicle.land_detector import LandDetector, LandInputs
 from autopilot.vehicle.loss_of_control import LossOfControlMonitor, Reach
 from autopilot.vehicle.prearm import PrearmInputs, prearm_failures
+from autopilot.vehicle.readings import BatteryReading, RotorSpeeds
 from autopilot.vehicle.setpoints import ManualInput, ManualSetpoints, OffboardTarget
+
+if TYPE_CHECKING:  # the simulator's data types, not the simulator: see autopilot/sim_io.py
+    from simulator import SensorSample, SimParams
 
 IDLE_FRACTION = 0.3  # commanded thrust below this share of hover weight = idle (no adaptation)
 #: COM_OBL_ACT: what to do when the offboard setpoints stop (PX4 values of the parameter)
@@ -57,17 +66,19 @@ class Vehicle:
 
     def __init__(
         self,
-        sim,
+        airframe: SimParams,
         store: ParamStore,
         home: Home,
+        first: tuple[SensorSample, RotorSpeeds, BatteryReading],
         controller: str = "fhybrid",
-        notify: Callable[[int, str], None] | None = None,
+        notify: Callable[[Severity, str], None] | None = None,
         ts_s: float = 0.01,
     ) -> None:
-        """``sim``: a ``simulator.Simulation``; ``notify(severity, text)`` tells the user;
-        ``ts_s``: the control period the scheduler runs (CTL_RATE_HZ at start)."""
-        self.sim = sim
-        self.p = sim.params
+        """``airframe``: the nominal airframe (what the controller design may know);
+        ``first``: the inputs at start-up (sensors, ESC rotor speeds, battery: see
+        ``autopilot/sim_io.py``); ``notify(severity, text)`` tells the user; ``ts_s``: the
+        control period the scheduler runs (CTL_RATE_HZ at start)."""
+        self.p = airframe
         self.store = store
         self.home = home
         self.notify = notify or (lambda sev, text: None)
@@ -94,7 +105,7 @@ class Vehicle:
         self.w_ref = np.zeros(3)
         self.alpha_cmd = 0.0
         self.est: Estimate = self.estimator.estimate()
-        self.sensors = sim.sensors()
+        self.sensors, self.esc_rad_s, self.battery = first
         self.internals: dict[str, float] = {}
         self._idle = np.zeros(3)
         self.land = LandDetector()
@@ -111,7 +122,7 @@ class Vehicle:
         self.ts_s = float(ts_s)
         self._install_param_hooks()
         self.rebuild_controller()
-        self._apply_sim_params()
+        self._idle_act = Actuation(self._idle, 0.0, np.zeros(3), 0.0, False)
 
     # -- controller ----------------------------------------------------------------------------
     def rebuild_controller(self) -> bool:
@@ -151,7 +162,6 @@ class Vehicle:
 
         s.add_validator("CTL_", only_disarmed)
         s.on_change("CTL_", lambda n, v: self._controller_param_changed(n))
-        s.on_change("SIM_", self._sim_param_changed)
 
     def _controller_param_changed(self, name: str) -> None:
         if name == "CTL_RATE_HZ":
@@ -159,27 +169,16 @@ class Vehicle:
         if self.rebuild_controller():
             self.notify(Severity.INFO, f"{self.controller_name} controller redesigned ({name})")
 
-    def _sim_param_changed(self, name: str, value: float) -> None:
-        self._apply_sim_params()
-        self.notify(Severity.NOTICE, f"simulation: {name} = {value:g}")
-
-    def _apply_sim_params(self) -> None:
-        s, sim = self.store, self.sim
-        sim.set_wind((s["SIM_WIND_N"], s["SIM_WIND_E"], s["SIM_WIND_D"]), s["SIM_WIND_TURB"])
-        sim.set_noise(bool(s["SIM_NOISE"]))
-        for i, n in enumerate(("SIM_MOT1_EFF", "SIM_MOT2_EFF", "SIM_MOT3_EFF")):
-            sim.set_motor_efficiency(i, s[n])
-        sim.set_servo_stuck(math.radians(s["SIM_SRV_ANG"]) if s["SIM_SRV_STUCK"] else None)
-        sim.set_disturbance_torque((s["SIM_DIST_L"], s["SIM_DIST_M"], s["SIM_DIST_N"]))
-
     # -- the control sample --------------------------------------------------------------------
-    def control_step(self, t_s: float) -> None:
-        """One sample at ``t_s``: read sensors, estimate, control, advance physics by Ts."""
+    def control_step(
+        self, t_s: float, sens: SensorSample, esc_rad_s: RotorSpeeds, battery: BatteryReading
+    ) -> Actuation:
+        """One sample at ``t_s`` from the inputs read now (sensors, ESC rotor speeds, battery):
+        estimate, control; returns the commands to hold over the next ``ts_s``."""
         self.time_s = t_s
-        sens = self.sim.sensors()
-        if self.store.values["SIM_GPS_FAIL"]:
-            sens = _without_gps(sens)
         self.sensors = sens
+        self.esc_rad_s = esc_rad_s
+        self.battery = battery
         # disarmed on the ground the estimator converges fast (bias learnt before take-off)
         at_rest = not self.armed and self.landed_state == LandedState.ON_GROUND
         est = self.estimator.update(sens, self.ts_s, at_rest)
@@ -201,6 +200,7 @@ class Vehicle:
             fc.freeze_adaptation(
                 self.landed_state != LandedState.IN_AIR or idle or self._adapt_locked
             )
+            act: Actuation | None
             try:
                 act = fc.step(meas, sp)
             except ValueError as exc:
@@ -215,19 +215,17 @@ class Vehicle:
                         act = None
                 if act is None:
                     self._emergency_disarm(f"controller refused its input: {exc}")
-                    self.sim.step(self._idle, 0.0, self.ts_s)
-                    return
+                    return self._idle_act
             else:
                 self._watch_control(meas, act)
             self.w_ref = act.w_ref_rad_s
             self.alpha_cmd = act.alpha_rad
             self.thrust_cmd_n = act.thrust_n
-            self.sim.step(act.w_ref_rad_s, act.alpha_rad, self.ts_s)
-        else:
-            self.w_ref = self._idle
-            self.alpha_cmd = 0.0
-            self.thrust_cmd_n = 0.0
-            self.sim.step(self._idle, 0.0, self.ts_s)
+            return act
+        self.w_ref = self._idle
+        self.alpha_cmd = 0.0
+        self.thrust_cmd_n = 0.0
+        return self._idle_act
 
     # -- loss of control -----------------------------------------------------------------------
     def _watch_control(self, meas: Measurement, act) -> None:
@@ -241,7 +239,7 @@ class Vehicle:
             meas.euler_rad,
             self.store.values["MPC_TILTMAX_AIR"],
             self.w_ref,
-            lambda: self.sim.truth().rotor_speed_rad_s,
+            lambda: self.esc_rad_s,
             self.failsafe.startswith("motor"),
         )
         if why is not None:
@@ -375,7 +373,13 @@ class Vehicle:
         )
 
     def battery_remaining(self) -> float:
-        return float(self.sim.truth().battery_remaining)
+        return self.battery.remaining
+
+    @property
+    def motors_healthy(self) -> bool:
+        """What the ESC telemetry says: no rotor lost (the loss-of-control monitor) and no
+        motor failsafe (a rotor far below its command)."""
+        return not (self.failsafe.startswith("motor") or any(self.loc.rotor_lost))
 
     def arm(self, force: bool = False) -> Outcome:
         if self.armed:
@@ -471,8 +475,3 @@ class Vehicle:
 def _finite_measurement(m: Measurement) -> bool:
     vals = (*m.euler_rad, *m.omega_body_rad_s, m.altitude_m, m.climb_m_s)
     return all(math.isfinite(float(x)) for x in vals)
-
-
-def _without_gps(s):
-    """A copy of a sensor sample with the GPS reporting no fix (SIM_GPS_FAIL)."""
-    return replace(s, gps_fix=0, gps_satellites=0)

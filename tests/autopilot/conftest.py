@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import weakref
+
 import pytest
 
 from autopilot.mavlink.codec import Decoder, Encoder, M
@@ -81,32 +83,47 @@ def peer() -> Peer:
     return make_peer()
 
 
+#: The headless flight of every vehicle built here (run() and sim_of() look it up).
+_FLIGHTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def fly(
+    preset: str = "realistic",
+    seed: int = 0,
+    noise: bool = False,
+    store=None,
+    overrides=None,
+    events: list | None = None,
+):
+    """A vehicle on its simulation, through the SITL bridge, on the runtime's schedule
+    (``autopilot.loop.HeadlessFlight``); ``events`` collects its (severity, text) messages."""
+    from autopilot.sim_io import headless_flight
+
+    events = events if events is not None else []
+
+    def notify(severity, text):
+        events.append((severity, text))
+
+    flight = headless_flight(
+        preset, seed=seed, noise=noise, store=store, overrides=overrides, notify=notify
+    )
+    v = flight.vehicle
+    v.events = events
+    _FLIGHTS[v] = flight
+    return flight
+
+
 @pytest.fixture
 def vehicle():
-    from autopilot.geo import DEFAULT_HOME, Home
-    from autopilot.parameters import ParamStore
-    from autopilot.vehicle import Vehicle
-    from simulator import Simulation, load_params
-
-    sim = Simulation(load_params("realistic"), seed=0, noise=False)
-    events: list[tuple[int, str]] = []
-    v = Vehicle(sim, ParamStore(), Home(*DEFAULT_HOME), notify=lambda s, t: events.append((s, t)))
-    v.events = events
-    return v
+    return fly().vehicle
 
 
-def run(vehicle, seconds: float, inputs=None) -> None:
-    """Advance ``vehicle`` by ``seconds`` of simulated time the way the scheduler does
-    (control every Ts, slow logic every 50 ms); ``inputs(t)`` runs before each control tick."""
-    ts = vehicle.ts_s
-    n = round(seconds / ts)
-    k0 = getattr(vehicle, "_next_k", 0)
-    slow_every = round(0.05 / ts)
-    for k in range(k0, k0 + n):
-        t = k * ts
-        if inputs is not None:
-            inputs(t)
-        vehicle.control_step(t)
-        if k % slow_every == 0:
-            vehicle.slow_step(t)
-    vehicle._next_k = k0 + n
+def sim_of(vehicle):
+    """The simulation a vehicle built by :func:`fly` flies (the tests' view of the truth)."""
+    return _FLIGHTS[vehicle].bridge.sim
+
+
+def run(vehicle, seconds: float, inputs=None, until=None) -> bool:
+    """Advance ``vehicle`` by ``seconds`` of simulated time on the runtime's schedule;
+    ``inputs(t)`` runs before each control sample."""
+    return _FLIGHTS[vehicle].run(seconds, inputs, until)

@@ -1,7 +1,8 @@
 """Missions and failsafes flown in the full simulation: physics, estimator, F-Hybrid, guidance.
 
-No sockets: the vehicle is stepped the way the scheduler steps it (control every Ts, slow logic
-every 50 ms), so these check the closed loop itself: waypoints reached where they are, landed
+No sockets: the vehicle flies the runtime's own schedule (``autopilot.loop.HeadlessFlight``:
+control every Ts through the SITL bridge, slow logic every 50 ms), so these check the closed loop
+itself: waypoints reached where they are, landed
 state following the physics, failsafes ending landed and disarmed.
 """
 
@@ -18,44 +19,49 @@ from autopilot.navigation.mission_items import MissionItem, MissionStore
 from autopilot.navigation.params import register_params
 from autopilot.navigation.vehicle_navigator import VehicleNavigator
 from autopilot.parameters import ParamStore
-from autopilot.vehicle import Vehicle
-from simulator import Simulation, load_params
+
+from .conftest import fly
 
 HOME = Home(*DEFAULT_HOME)
 
 
 class Flight:
+    """A vehicle with its navigator on the runtime's schedule (``autopilot.loop``), tracing the
+    true position at every slow tick."""
+
     def __init__(self, overrides=None, params=None, link_clock=None):
-        p = load_params("realistic", overrides=overrides)
-        self.sim = Simulation(p, seed=1, noise=False)
         self.store = ParamStore()
         register_params(self.store)
         for k, v in (params or {}).items():
             assert self.store.set(k, v) is None
-        self.texts: list[str] = []
-        self.vehicle = Vehicle(self.sim, self.store, HOME, notify=lambda s, t: self.texts.append(t))
+        self.events: list[tuple[int, str]] = []
+        self.flight = fly(seed=1, store=self.store, overrides=overrides, events=self.events)
+        self.vehicle = self.flight.vehicle
+        self.sim = self.flight.bridge.sim
         self.mission = MissionStore()
         self.nav = VehicleNavigator(self.mission, self.store, HOME, self.vehicle.notify, link_clock)
         self.vehicle.navigator = self.nav
-        self.t = 0.0
-        self.k = 0
         self.trace = []  # (t, north, east, alt, landed_state, mission current)
         self.run(1.0)  # estimator alignment
 
+    @property
+    def t(self) -> float:
+        """Simulated time of the next control sample."""
+        return self.flight.time_s
+
+    @property
+    def texts(self) -> list[str]:
+        return [t for _, t in self.events]
+
     def run(self, seconds, until=None):
         v = self.vehicle
-        for _ in range(round(seconds / v.ts_s)):
-            v.control_step(self.t)
-            self.t += v.ts_s
-            self.k += 1
-            if self.k % 5 == 0:
-                v.slow_step(self.t)
-                tr = self.sim.truth()
-                n, e, d = tr.position_ned_m
-                self.trace.append((self.t, n, e, -d, v.landed_state, self.mission.current))
-                if until is not None and until(self):
-                    return True
-        return False
+
+        def watch(flight) -> bool:
+            n, e, d = self.sim.truth().position_ned_m
+            self.trace.append((v.time_s, n, e, -d, v.landed_state, self.mission.current))
+            return until is not None and until(self)
+
+        return self.flight.run(seconds, until=watch)
 
 
 def wp(seq, north, east, alt, cmd=mi.NAV_WAYPOINT, p1=0.0):

@@ -118,6 +118,11 @@ def test_sys_status_health_is_honest(tele, vehicle):
     vehicle.store.set("SIM_GPS_FAIL", 1)
     run(vehicle, 0.1)
     _, _, health = tele.sensor_bits()
+    # Motor health comes from what the ESCs report, as on a real autopilot: disarmed nothing
+    # is commanded, so a dead motor cannot show yet (in flight: test_vehicle_robustness).
+    assert health & M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+    vehicle.loc.rotor_lost[2] = True  # what the ESC telemetry says of a rotor lost in flight
+    _, _, health = tele.sensor_bits()
     assert not health & M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
     assert not health & M.MAV_SYS_STATUS_SENSOR_GPS
     assert tele.gps_raw().fix_type == 0

@@ -8,7 +8,7 @@ import pytest
 from autopilot.core import FlightMode, LandedState, ResultCode
 from autopilot.vehicle import ManualInput, OffboardTarget
 
-from .conftest import run
+from .conftest import fly, run, sim_of
 
 
 def sticks(vehicle, throttle, roll=0.0):
@@ -49,12 +49,12 @@ def test_altctl_climbs_at_the_stick_rate_then_holds_altitude(vehicle):
     assert vehicle.arm().ok
     run(vehicle, 1.5, sticks(vehicle, 0.8))  # 0.6 of full deflection
     run(vehicle, 1.0, sticks(vehicle, 0.8))
-    climb = -vehicle.sim.truth().velocity_ned_m_s[2]
+    climb = -sim_of(vehicle).truth().velocity_ned_m_s[2]
     assert climb == pytest.approx(0.6 * vehicle.store["MPC_Z_VEL_MAX"], abs=0.15)
     run(vehicle, 3.0, sticks(vehicle, 0.5))
-    h0 = vehicle.sim.truth().altitude_m
+    h0 = sim_of(vehicle).truth().altitude_m
     run(vehicle, 3.0, sticks(vehicle, 0.5))
-    tr = vehicle.sim.truth()
+    tr = sim_of(vehicle).truth()
     assert abs(tr.altitude_m - h0) < 0.05
     assert max(abs(math.degrees(a)) for a in tr.euler_rad[:2]) < 0.5
     assert vehicle.landed_state == LandedState.IN_AIR
@@ -63,7 +63,7 @@ def test_altctl_climbs_at_the_stick_rate_then_holds_altitude(vehicle):
 def test_estimator_follows_the_truth_in_flight_without_noise(vehicle):
     hover_at_3m(vehicle)
     worst_att, worst_alt, worst_climb = 0.0, 0.0, 0.0
-    prev = vehicle.sim.truth()
+    prev = sim_of(vehicle).truth()
 
     def check(t):
         # vehicle.est was computed from the sensors read at the previous tick (prev)
@@ -75,7 +75,7 @@ def test_estimator_follows_the_truth_in_flight_without_noise(vehicle):
         worst_climb = max(worst_climb, abs(e.velocity_ned_m_s[2] - prev.velocity_ned_m_s[2]))
         # rolling manoeuvre (+-15 deg at 2 rad/s), yawing and climbing at once
         vehicle.set_manual_input(ManualInput(0.6 * math.sin(2 * t), 0.0, 0.3, 0.75, t))
-        prev = vehicle.sim.truth()
+        prev = sim_of(vehicle).truth()
 
     run(vehicle, 4.0, check)
     assert math.degrees(worst_att) < 0.3
@@ -96,7 +96,7 @@ def test_offboard_roll_setpoint_is_reached_and_held(vehicle):
     assert vehicle.set_mode(FlightMode.OFFBOARD).ok
     run(vehicle, 5.0, stream)
     phis = []
-    run(vehicle, 2.0, lambda t: (stream(t), phis.append(vehicle.sim.truth().euler_rad[0])))
+    run(vehicle, 2.0, lambda t: (stream(t), phis.append(sim_of(vehicle).truth().euler_rad[0])))
     assert max(abs(math.degrees(p - roll)) for p in phis) < 0.5
 
 
@@ -111,9 +111,9 @@ def test_offboard_needs_setpoints_and_leaves_for_altctl_when_they_stop(vehicle):
     run(vehicle, 0.3)  # > COM_OF_LOSS_T since the last setpoint
     assert vehicle.mode is FlightMode.ALTCTL and vehicle.failsafe == "offboard"
     assert any("offboard setpoints lost" in t for _, t in vehicle.events)
-    h = vehicle.sim.truth().altitude_m
+    h = sim_of(vehicle).truth().altitude_m
     run(vehicle, 2.0)
-    assert abs(vehicle.sim.truth().altitude_m - h) < 0.2  # the safe mode holds altitude
+    assert abs(sim_of(vehicle).truth().altitude_m - h) < 0.2  # the safe mode holds altitude
 
 
 def test_landing_disarms_automatically(vehicle):
@@ -139,8 +139,8 @@ def test_forced_disarm_in_the_air_stops_the_motors(vehicle):
     hover_at_3m(vehicle)
     assert vehicle.disarm(force=True).ok
     run(vehicle, 0.5)
-    assert np.all(vehicle.sim.truth().rotor_speed_rad_s < 400)
-    assert vehicle.sim.truth().velocity_ned_m_s[2] > 1.0  # falling
+    assert np.all(sim_of(vehicle).truth().rotor_speed_rad_s < 400)
+    assert sim_of(vehicle).truth().velocity_ned_m_s[2] > 1.0  # falling
 
 
 def test_auto_modes_are_refused_without_a_navigator(vehicle):
@@ -164,25 +164,20 @@ def test_sim_parameters_act_on_the_running_simulation(vehicle):
     s = vehicle.store
     s.set("SIM_MOT2_EFF", 0.0)
     s.set("SIM_WIND_N", 5.0)
-    assert vehicle.sim.motor_efficiency()[1] == 0.0
+    assert sim_of(vehicle).motor_efficiency()[1] == 0.0
     run(vehicle, 0.1)
-    assert vehicle.sim.truth().wind_ned_m_s[0] == pytest.approx(5.0)
+    assert sim_of(vehicle).truth().wind_ned_m_s[0] == pytest.approx(5.0)
 
 
 def test_estimator_with_sensor_noise_stays_within_the_noise_budget():
-    from autopilot.geo import DEFAULT_HOME, Home
     from autopilot.parameters import ParamStore
-    from autopilot.vehicle import Vehicle
-    from simulator import Simulation, load_params
 
     store = ParamStore()
     store.set("SIM_NOISE", 1)
-    v = Vehicle(
-        Simulation(load_params("realistic"), seed=7, noise=True), store, Home(*DEFAULT_HOME)
-    )
+    v = fly(seed=7, noise=True, store=store).vehicle
     hover_at_3m(v)
     errs_att, errs_alt = [], []
-    prev = v.sim.truth()
+    prev = sim_of(v).truth()
 
     def check(t):
         nonlocal prev
@@ -190,13 +185,13 @@ def test_estimator_with_sensor_noise_stays_within_the_noise_budget():
         errs_att.append(np.max(np.abs(np.asarray(e.euler_rad[:2]) - prev.euler_rad[:2])))
         errs_alt.append(abs(-e.position_ned_m[2] - prev.altitude_m))
         v.set_manual_input(ManualInput(0.0, 0.0, 0.0, 0.5, t))
-        prev = v.sim.truth()
+        prev = sim_of(v).truth()
 
     run(v, 5.0, check)
     # gyro 0.003 rad/s, accel 0.03 m/s^2 + bias, baro 0.1 m + 0.2 m bias, GPS 0.3 m / 0.05 m/s
     assert math.degrees(np.sqrt(np.mean(np.square(errs_att)))) < 1.0
     assert np.mean(errs_alt) < 0.5
-    tr = v.sim.truth()
+    tr = sim_of(v).truth()
     assert abs(tr.altitude_m - 5.0) < 1.0 and max(abs(a) for a in tr.euler_rad[:2]) < 0.05
 
 
@@ -217,16 +212,13 @@ def test_fault_injection_and_gps_loss_are_announced(vehicle):
 @pytest.mark.parametrize("preset", ["paper", "realistic"])
 @pytest.mark.parametrize("controller", [0, 1])
 def test_every_preset_and_controller_takes_off_and_hovers_level(preset, controller):
-    from autopilot.geo import DEFAULT_HOME, Home
     from autopilot.parameters import ParamStore
-    from autopilot.vehicle import Vehicle
-    from simulator import Simulation, load_params
 
     store = ParamStore()
     store.set("CTL_TYPE", controller)
-    v = Vehicle(Simulation(load_params(preset), seed=0, noise=False), store, Home(*DEFAULT_HOME))
+    v = fly(preset, store=store).vehicle
     hover_at_3m(v)
-    tr = v.sim.truth()
+    tr = sim_of(v).truth()
     assert v.armed and v.landed_state == LandedState.IN_AIR
     assert tr.altitude_m == pytest.approx(5.0, abs=0.2)  # 2.5 s at 2 m/s after the lead limit
     assert max(abs(math.degrees(a)) for a in tr.euler_rad) < 0.5
@@ -234,15 +226,13 @@ def test_every_preset_and_controller_takes_off_and_hovers_level(preset, controll
 
 def test_disarmed_on_the_ground_the_estimator_learns_the_gyro_bias_then_stops_when_armed():
     from autopilot.estimator import BG
-    from autopilot.geo import DEFAULT_HOME, Home
     from autopilot.parameters import ParamStore
-    from autopilot.vehicle import Vehicle
-    from simulator import Simulation, load_params
+    from simulator import load_params
 
     store = ParamStore()
     store.set("SIM_NOISE", 1)
     p = load_params("realistic")
-    v = Vehicle(Simulation(p, seed=7, noise=True), store, Home(*DEFAULT_HOME))
+    v = fly(seed=7, noise=True, store=store).vehicle
     run(v, 3.0)
     true_bias = np.asarray(p.sensors.gyro_bias_rad_s)
     est_bias = v.estimator.state[BG : BG + 3].copy()

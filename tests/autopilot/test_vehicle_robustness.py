@@ -12,23 +12,17 @@ import pytest
 
 from autopilot.control import Actuation
 from autopilot.core import FlightMode, LandedState, Severity
-from autopilot.geo import DEFAULT_HOME, Home
 from autopilot.parameters import ParamStore
 from autopilot.vehicle import ManualInput, OffboardTarget, Vehicle
-from simulator import Simulation, load_params
 
-from .conftest import run
+from .conftest import fly, run, sim_of
 
 
 def make_vehicle(preset: str = "realistic", controller: int = 0, noise: bool = False, seed=0):
     store = ParamStore()
     store.set("CTL_TYPE", controller)
     store.set("SIM_NOISE", int(noise))
-    events: list[tuple[int, str]] = []
-    sim = Simulation(load_params(preset), seed=seed, noise=noise)
-    v = Vehicle(sim, store, Home(*DEFAULT_HOME), notify=lambda s, t: events.append((s, t)))
-    v.events = events
-    return v
+    return fly(preset, seed=seed, noise=noise, store=store).vehicle
 
 
 def sticks(v: Vehicle, throttle: float, roll: float = 0.0, yaw: float = 0.0):
@@ -49,7 +43,7 @@ def take_off(v: Vehicle, climb_s: float = 3.0) -> None:
 
 
 def tilt_deg(v: Vehicle) -> float:
-    e = v.sim.truth().euler_rad
+    e = sim_of(v).truth().euler_rad
     return math.degrees(max(abs(e[0]), abs(e[1])))
 
 
@@ -86,7 +80,7 @@ def test_arst_take_off_hover_and_attitude_step_stay_bounded_with_noise(preset):
         for _ in range(30):
             run(v, 0.1, offboard(v, (step_deg, 0.0, 0.0)))
             worst = max(worst, tilt_deg(v))
-    tr = v.sim.truth()
+    tr = sim_of(v).truth()
     assert v.armed and v.landed_state == LandedState.IN_AIR
     assert worst < 20.0, worst
     assert tr.altitude_m > 2.0 and np.all(np.isfinite(v.w_ref))
@@ -99,7 +93,7 @@ def test_a_controller_asking_beyond_reach_is_replaced_by_its_nominal_design():
     v = make_vehicle()
     take_off(v)
     diverged = v.fc
-    h0 = v.sim.truth().altitude_m
+    h0 = sim_of(v).truth().altitude_m
     real_step = diverged.step
 
     def diverging(meas, sp):
@@ -115,7 +109,7 @@ def test_a_controller_asking_beyond_reach_is_replaced_by_its_nominal_design():
     assert v.fc is not diverged and v.failsafe == "loss of control" and v.mode == FlightMode.ALTCTL
     run(v, 3.0, sticks(v, 0.5))
     assert v.fc.internals()["adaptation_frozen"] == 1.0  # locked until disarmed
-    assert tilt_deg(v) < 1.0 and v.sim.truth().altitude_m == pytest.approx(h0, abs=0.3)
+    assert tilt_deg(v) < 1.0 and sim_of(v).truth().altitude_m == pytest.approx(h0, abs=0.3)
     assert len(critical(v)) == 1
 
 
@@ -130,14 +124,14 @@ def test_a_tumble_is_detected_and_the_vehicle_levels_out_deterministically():
                 break
         v.store.set("SIM_DIST_L", 0.0)
         run(v, 4.0, sticks(v, 0.5))
-        return v, v.sim.state_vector(), [e for e in v.events if e[0] == Severity.CRITICAL]
+        return v, sim_of(v).state_vector(), [e for e in v.events if e[0] == Severity.CRITICAL]
 
     v, x, events = flight()
     (text,) = [t for _, t in events]
     # rolled over, the tilt-compensated collective (hover / cos tilt) is what trips first
     assert text.startswith("loss of control: commands beyond reach")
     assert v.armed and v.mode == FlightMode.ALTCTL and tilt_deg(v) < 2.0
-    assert v.sim.truth().altitude_m > 1.0
+    assert sim_of(v).truth().altitude_m > 1.0
     _, x2, events2 = flight()  # the same seed: the same detection, the same trajectory
     assert events2 == events and np.array_equal(x, x2)
 
@@ -206,7 +200,7 @@ def test_paper_preset_survives_roll_step_with_heading_step_at_offboard_entry():
         run(v, 0.1, offboard(v, (8.0, 0.0, 0.0)))
         worst = max(worst, tilt_deg(v))
     assert worst < 12.0 and critical(v) == []
-    assert math.degrees(v.sim.truth().euler_rad[0]) == pytest.approx(8.0, abs=1.5)
+    assert math.degrees(sim_of(v).truth().euler_rad[0]) == pytest.approx(8.0, abs=1.5)
     assert abs(math.degrees(v.est.euler_rad[2])) < 3.0
 
 
@@ -230,7 +224,9 @@ def test_a_lost_motor_is_left_to_the_motor_failsafe_not_blamed_on_the_controller
     # controller cannot help (the navigator's motor failsafe reports it and lands)
     v = make_vehicle()
     take_off(v)
+    assert v.motors_healthy
     v.store.set("SIM_MOT2_EFF", 0.0)
     run(v, 1.5, sticks(v, 0.5))
     assert critical(v) == [] and v.loss_of_control_count == 0
     assert v.loc.rotor_lost == [False, True, False]
+    assert not v.motors_healthy  # SYS_STATUS motor health, from the ESC telemetry
