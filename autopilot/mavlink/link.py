@@ -16,6 +16,7 @@ Address = tuple[str, int] | str  # (host, port) for UDP, the device path for ser
 
 _MAX_DATAGRAM = 65535
 _MAX_RECV_PER_POLL = 256  # bounds one poll so a flood cannot stall the control loop
+_SOCKET_BUFFER = 1 << 20  # bytes each way: a client's burst (a mission upload) is not dropped
 
 
 class LinkError(RuntimeError):
@@ -82,7 +83,7 @@ class Link(Protocol):
     datagram: bool
 
     def fileno(self) -> int: ...
-    def recv(self) -> list[tuple[bytes, Address]]: ...
+    def recv(self, limit: int = ...) -> list[tuple[bytes, Address]]: ...
     def send(self, data: bytes, address: Address) -> bool: ...
     def default_peers(self) -> list[Address]: ...
     def close(self) -> None: ...
@@ -100,10 +101,11 @@ class _UdpLink:
     def fileno(self) -> int:
         return self.sock.fileno()
 
-    def recv(self) -> list[tuple[bytes, Address]]:
+    def recv(self, limit: int = _MAX_RECV_PER_POLL) -> list[tuple[bytes, Address]]:
+        """Up to ``limit`` datagrams that are waiting (none: an empty list)."""
         out: list[tuple[bytes, Address]] = []
         recvfrom = self.sock.recvfrom
-        for _ in range(_MAX_RECV_PER_POLL):
+        for _ in range(limit):
             try:
                 data, addr = recvfrom(_MAX_DATAGRAM)
             except (BlockingIOError, InterruptedError):
@@ -141,7 +143,8 @@ class UdpOutLink(_UdpLink):
         except OSError as exc:
             raise LinkError(f"cannot resolve --out udp:{host}:{port}: {exc}") from None
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, _SOCKET_BUFFER)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, _SOCKET_BUFFER)
         try:
             sock.bind(("0.0.0.0", 0))
         except OSError as exc:
@@ -159,7 +162,8 @@ class UdpListenLink(_UdpLink):
 
     def __init__(self, host: str, port: int) -> None:
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, _SOCKET_BUFFER)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, _SOCKET_BUFFER)
         try:
             sock.bind((host, port))
         except OSError as exc:
@@ -191,7 +195,8 @@ class SerialLink:
     def fileno(self) -> int:
         return self.port.fileno()
 
-    def recv(self) -> list[tuple[bytes, Address]]:
+    def recv(self, limit: int = 1) -> list[tuple[bytes, Address]]:
+        """What the port holds now, as one chunk (``limit`` is for datagram links)."""
         try:
             n = self.port.in_waiting
             data = self.port.read(n or 1)
