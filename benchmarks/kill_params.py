@@ -88,8 +88,9 @@ def one_round(repo: Path, params: Path, rng: random.Random, k0: int) -> dict:
     rx = M.MAVLink(None)
     rx.robust_parsing = True
     try:
-        if not _wait_ready(sock, mav, listen):
-            raise RuntimeError(f"no heartbeat: {proc.stderr.read().decode()[-500:]}")
+        if not _wait_ready(sock, mav, listen, timeout=240.0):  # a first start compiles
+            proc.kill()  # before reading its stderr, which stays open while it runs
+            raise RuntimeError(f"no heartbeat: {proc.communicate(timeout=10)[1].decode()[-500:]}")
         stale_after_start = _stale(params)
         sent: dict[str, list[float]] = {n.decode(): [] for n in NAMES}
         acked: dict[str, float] = {}
