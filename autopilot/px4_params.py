@@ -32,6 +32,25 @@ PX4_PARAM_DEFS: tuple[ParamDef, ...] = (
         choices=((0, "disabled"), (1, "enabled")),
     ),
     _p("TEL_IMU_HZ", 0, 0, 400, "Hz", "HIGHRES_IMU and SCALED_IMU default rate (0 = off)"),
+    _p(
+        "GF_ACTION",
+        2,
+        0,
+        5,
+        "",
+        "Geofence breach action",
+        integer=True,
+        choices=(
+            (0, "none"),
+            (1, "warning"),
+            (2, "hold"),
+            (3, "return"),
+            (4, "terminate"),
+            (5, "land"),
+        ),
+    ),
+    _p("GF_MAX_HOR_DIST", 0, 0, 10000, "m", "Geofence: largest distance from home (0 = off)"),
+    _p("GF_MAX_VER_DIST", 0, 0, 10000, "m", "Geofence: largest height above home (0 = off)"),
 )
 
 

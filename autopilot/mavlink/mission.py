@@ -18,8 +18,10 @@ Behaviour, following https://mavlink.io/en/services/mission.html and PX4's imple
   upload with MAV_MISSION_UNSUPPORTED (or the specific error) and nothing is stored. The new
   mission replaces the old one only when the last item arrived and the whole mission checked
   out: a broken upload leaves the old mission untouched.
-- Fence and rally are not built: a download gets MISSION_COUNT 0, an upload MAV_MISSION_UNSUPPORTED,
-  a clear is accepted (there is nothing to clear).
+- Fence and rally (MAV_MISSION_TYPE_FENCE / _RALLY) use the same transactions when the runtime
+  gives a ``geo`` hook (``autopilot/geofence.py`` validates each item; ``geo.accept(type,
+  items)`` may refuse the whole upload, e.g. a fence that leaves home outside); without it a
+  download gets MISSION_COUNT 0 and an upload MAV_MISSION_UNSUPPORTED.
 - Duplicates, reordering and lost frames: a duplicate item is ignored, an early item is answered
   with a re-request of the expected one, a repeated last item after completion (our ACK was lost)
   gets the ACK again.
@@ -52,6 +54,8 @@ _FLOAT_TO_INT_FRAME = {
 }
 _INT_TO_FLOAT_FRAME = {v: k for k, v in _FLOAT_TO_INT_FRAME.items()}
 
+_KIND = {MISSION: "Mission", FENCE: "Fence", RALLY: "Rally points"}
+
 _HANDLED = frozenset(
     {
         "MISSION_COUNT",
@@ -74,6 +78,7 @@ class _Upload:
     items: list[MissionItem] = field(default_factory=list)
     last_progress_s: float = 0.0
     last_request_s: float = 0.0
+    mtype: int = MISSION
 
     @property
     def next_seq(self) -> int:
@@ -88,6 +93,7 @@ class _Completed:
     result: int
     at_s: float
     last_seq: int  # the item whose arrival ended the upload (the last, or the refused one)
+    mtype: int = MISSION
 
 
 class MissionProtocol:
@@ -111,6 +117,7 @@ class MissionProtocol:
         current_interval_s: float = 1.0,
         on_change: Callable[[str], None] | None = None,
         statustext: Callable[[int, str], None] | None = None,
+        geo: Any = None,
     ) -> None:
         if not (retry_s > 0 and timeout_s > retry_s):
             raise ValueError("need 0 < retry_s < timeout_s")
@@ -128,6 +135,9 @@ class MissionProtocol:
         self._last_current: tuple[int, int, int, int] | None = None
         self._last_current_s = -math.inf
         self._peer_src: dict[Peer, tuple[int, int]] = {}
+        # fence and rally: ``geo.items[type]`` (tuples), ``geo.validate_item(item, type)``,
+        # ``geo.accept(type, items) -> (result, seq, text)``, ``geo.store(type, items)``
+        self.geo = geo
 
     # ----------------------------------------------------------------------------- inbound
     def handle(self, msg: Any, peer: Peer, now_s: float) -> list[Outgoing] | None:
@@ -148,10 +158,10 @@ class MissionProtocol:
             if now_s - up.last_progress_s >= self.timeout_s:
                 del self._uploads[peer]
                 self._statustext(4, f"Mission upload timed out at item {up.next_seq}/{up.count}")
-                out.append((self._ack(peer, mi.MISSION_OPERATION_CANCELLED, MISSION), peer))
+                out.append((self._ack(peer, mi.MISSION_OPERATION_CANCELLED, up.mtype), peer))
             elif now_s - up.last_request_s >= self.retry_s:
                 up.last_request_s = now_s
-                out.append((self._request(peer, up.next_seq), peer))
+                out.append((self._request(peer, up.next_seq, up.mtype), peer))
         for peer in [p for p, c in self._completed.items() if now_s - c.at_s > self.timeout_s]:
             del self._completed[peer]
         while self.store.reached:
@@ -181,9 +191,9 @@ class MissionProtocol:
         ts, tc = self._target(peer)
         return mavlink.MAVLink_mission_ack_message(ts, tc, result, mission_type)
 
-    def _request(self, peer: Peer, seq: int) -> Any:
+    def _request(self, peer: Peer, seq: int, mtype: int = MISSION) -> Any:
         ts, tc = self._target(peer)
-        return mavlink.MAVLink_mission_request_int_message(ts, tc, seq, MISSION)
+        return mavlink.MAVLink_mission_request_int_message(ts, tc, seq, mtype)
 
     def _current_key(self) -> tuple[int, int, int, int]:
         s = self.store
@@ -195,9 +205,9 @@ class MissionProtocol:
         seq = s.current if s.items else 0
         return mavlink.MAVLink_mission_current_message(seq, len(s.items), s.state, s.mission_mode)
 
-    def _item_message(self, peer: Peer, item: MissionItem, as_int: bool) -> Any:
+    def _item_message(self, peer: Peer, item: MissionItem, as_int: bool, mtype: int = MISSION):
         ts, tc = self._target(peer)
-        current = 1 if item.seq == self.store.current else 0
+        current = 1 if item.seq == self.store.current and mtype == MISSION else 0
         if as_int:
             return mavlink.MAVLink_mission_item_int_message(
                 ts,
@@ -214,7 +224,7 @@ class MissionProtocol:
                 item.x,
                 item.y,
                 item.z,
-                MISSION,
+                mtype,
             )
         frame = _INT_TO_FLOAT_FRAME.get(item.frame, item.frame)  # a float message: float frame
         return mavlink.MAVLink_mission_item_message(
@@ -232,7 +242,7 @@ class MissionProtocol:
             item.lat_deg,
             item.lon_deg,
             item.z,
-            MISSION,
+            mtype,
         )
 
     @staticmethod
@@ -272,28 +282,33 @@ class MissionProtocol:
     def _on_mission_count(self, msg, peer, src, now_s) -> list[Outgoing]:
         self._remember(peer, src)
         mtype = getattr(msg, "mission_type", MISSION)
-        if mtype in (FENCE, RALLY):
+        if mtype in (FENCE, RALLY) and self.geo is None:
             return [(self._ack(peer, mi.MISSION_UNSUPPORTED, mtype), peer)]
-        if mtype != MISSION:
+        if mtype not in (MISSION, FENCE, RALLY):
             return [(self._ack(peer, mi.MISSION_INVALID, mtype), peer)]
         count = int(msg.count)
         up = self._uploads.get(peer)
-        if up is not None and up.count == count:
+        if up is not None and up.count == count and up.mtype == mtype:
             # The same MISSION_COUNT again (a client retry or a duplicated frame): keep going.
             up.last_request_s = now_s
-            return [(self._request(peer, up.next_seq), peer)]
+            return [(self._request(peer, up.next_seq, mtype), peer)]
         if count > mi.MAX_ITEMS:
             self._uploads.pop(peer, None)
-            return [(self._ack(peer, mi.MISSION_NO_SPACE, MISSION), peer)]
+            return [(self._ack(peer, mi.MISSION_NO_SPACE, mtype), peer)]
         if count == 0:
             self._uploads.pop(peer, None)
-            self.store.clear()
-            self._completed[peer] = _Completed(0, mi.MISSION_ACCEPTED, now_s, -1)
-            self._on_change("cleared")
-            return [(self._ack(peer, mi.MISSION_ACCEPTED, MISSION), peer)]
-        self._uploads[peer] = _Upload(count, now_s, last_progress_s=now_s, last_request_s=now_s)
+            if mtype == MISSION:
+                self.store.clear()
+                self._on_change("cleared")
+            else:
+                self.geo.store(mtype, ())
+            self._completed[peer] = _Completed(0, mi.MISSION_ACCEPTED, now_s, -1, mtype)
+            return [(self._ack(peer, mi.MISSION_ACCEPTED, mtype), peer)]
+        self._uploads[peer] = _Upload(
+            count, now_s, last_progress_s=now_s, last_request_s=now_s, mtype=mtype
+        )
         self._completed.pop(peer, None)
-        return [(self._request(peer, 0), peer)]
+        return [(self._request(peer, 0, mtype), peer)]
 
     def _on_mission_item_int(self, msg, peer, src, now_s) -> list[Outgoing]:
         return self._on_item(msg, peer, src, now_s)
@@ -305,27 +320,46 @@ class MissionProtocol:
         self._remember(peer, src)
         mtype = getattr(msg, "mission_type", MISSION)
         up = self._uploads.get(peer)
-        if up is None or mtype != MISSION:
+        if up is None or mtype != up.mtype:
             done = self._completed.get(peer)
             if up is None and done is not None and int(msg.seq) == done.last_seq:
                 # The client repeats the item that ended its upload: our ACK (accepted or
                 # refused) was lost, so it gets the same answer again.
-                return [(self._ack(peer, done.result, MISSION), peer)]
+                return [(self._ack(peer, done.result, done.mtype), peer)]
             return []  # an item nobody asked for: drop it
         seq = int(msg.seq)
         if seq < up.next_seq:
             return []  # duplicate of an item we already have
         if seq > up.next_seq:
             up.last_request_s = now_s
-            return [(self._request(peer, up.next_seq), peer)]  # early: ask for the missing one
+            # early: ask for the missing one
+            return [(self._request(peer, up.next_seq, mtype), peer)]
         item = self._decode_item(msg)
-        result = item if isinstance(item, int) else mi.validate_item(item, up.count)
+        if isinstance(item, int):
+            result = item
+        elif mtype == MISSION:
+            result = mi.validate_item(item, up.count)
+        else:
+            result = self.geo.validate_item(item, mtype)
         if result != mi.MISSION_ACCEPTED:
             return self._fail(peer, up, result, seq, now_s)
         up.items.append(item)  # type: ignore[arg-type]
         up.last_progress_s = up.last_request_s = now_s
         if up.next_seq < up.count:
-            return [(self._request(peer, up.next_seq), peer)]
+            return [(self._request(peer, up.next_seq, mtype), peer)]
+        if mtype != MISSION:
+            result, bad, why = self.geo.accept(mtype, up.items)
+            if result != mi.MISSION_ACCEPTED:
+                self._statustext(4, f"{_KIND[mtype]} refused: {why}"[:150])
+                return self._fail(peer, up, result, max(bad, 0), now_s, last_seq=up.count - 1)
+            del self._uploads[peer]
+            self.geo.store(mtype, tuple(up.items))
+            self._completed[peer] = _Completed(
+                up.count, mi.MISSION_ACCEPTED, now_s, up.count - 1, mtype
+            )
+            self._downloads.clear()
+            self._statustext(6, f"{_KIND[mtype]} accepted: {up.count} items")
+            return [(self._ack(peer, mi.MISSION_ACCEPTED, mtype), peer)]
         result, bad = mi.validate_mission(up.items)
         if result != mi.MISSION_ACCEPTED:
             return self._fail(peer, up, result, bad, now_s, last_seq=up.count - 1)
@@ -343,10 +377,11 @@ class MissionProtocol:
         """End the upload with ``result`` (item ``seq`` is at fault; ``last_seq`` arrived last)."""
         del self._uploads[peer]
         last = seq if last_seq is None else last_seq
-        self._completed[peer] = _Completed(up.count, result, now_s, last)
+        self._completed[peer] = _Completed(up.count, result, now_s, last, up.mtype)
         name = mavlink.enums["MAV_MISSION_RESULT"][result].name
-        self._statustext(4, f"Mission item {seq} rejected: {name}; old mission kept")
-        return [(self._ack(peer, result, MISSION), peer)]
+        kind = _KIND[up.mtype]
+        self._statustext(4, f"{kind} item {seq} rejected: {name}; old {kind.lower()} kept")
+        return [(self._ack(peer, result, up.mtype), peer)]
 
     # ----------------------------------------------------------------------------- download
     def _on_mission_request_list(self, msg, peer, src, now_s) -> list[Outgoing]:
@@ -354,7 +389,9 @@ class MissionProtocol:
         mtype = getattr(msg, "mission_type", MISSION)
         ts, tc = src
         if mtype in (FENCE, RALLY):
-            return [(mavlink.MAVLink_mission_count_message(ts, tc, 0, mtype), peer)]
+            items = self.geo.items[mtype] if self.geo is not None else ()
+            self._downloads[peer] = (mtype, tuple(items))  # type: ignore[assignment]
+            return [(mavlink.MAVLink_mission_count_message(ts, tc, len(items), mtype), peer)]
         if mtype != MISSION:
             return [(self._ack(peer, mi.MISSION_INVALID, mtype), peer)]
         if self._uploads.pop(peer, None) is not None:
@@ -374,9 +411,21 @@ class MissionProtocol:
     def _on_request(self, msg, peer, src, as_int: bool) -> list[Outgoing]:
         self._remember(peer, src)
         mtype = getattr(msg, "mission_type", MISSION)
+        if mtype in (FENCE, RALLY) and self.geo is not None:
+            snap = self._downloads.get(peer)
+            if isinstance(snap, tuple) and len(snap) == 2 and snap[0] == mtype:
+                items = snap[1]
+            else:
+                items = tuple(self.geo.items[mtype])
+            seq = int(msg.seq)
+            if not 0 <= seq < len(items):
+                return [(self._ack(peer, mi.MISSION_INVALID_SEQUENCE, mtype), peer)]
+            return [(self._item_message(peer, items[seq], as_int, mtype), peer)]
         if mtype != MISSION:
             return [(self._ack(peer, mi.MISSION_INVALID_SEQUENCE, mtype), peer)]
         items = self._downloads.get(peer, self.store.items)
+        if len(items) == 2 and isinstance(items[0], int):
+            items = self.store.items  # a fence/rally snapshot: not this download
         seq = int(msg.seq)
         if not 0 <= seq < len(items):
             return [(self._ack(peer, mi.MISSION_INVALID_SEQUENCE, MISSION), peer)]
@@ -399,9 +448,14 @@ class MissionProtocol:
             self.store.clear()
             self._downloads.clear()
             self._on_change("cleared")
+            if mtype == ALL and self.geo is not None:
+                self.geo.store(FENCE, ())
+                self.geo.store(RALLY, ())
             return [(self._ack(peer, mi.MISSION_ACCEPTED, mtype), peer)]
         if mtype in (FENCE, RALLY):
-            return [(self._ack(peer, mi.MISSION_ACCEPTED, mtype), peer)]  # nothing stored
+            if self.geo is not None:
+                self.geo.store(mtype, ())
+            return [(self._ack(peer, mi.MISSION_ACCEPTED, mtype), peer)]
         return [(self._ack(peer, mi.MISSION_INVALID, mtype), peer)]
 
     def _on_mission_set_current(self, msg, peer, src, now_s) -> list[Outgoing]:

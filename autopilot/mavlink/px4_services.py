@@ -11,12 +11,54 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from autopilot import geofence
+from autopilot.core import FlightMode, LandedState, Severity
 from autopilot.flight_log import LOG_PERIOD_S, FlightLogger, default_log_dir
 from autopilot.mavlink.codec import M
 from autopilot.mavlink.commands import ACCEPTED, DENIED, FAILED, UNSUPPORTED, Command, Result
 from autopilot.mavlink.log_files import LogFileService
 
 SEA_LEVEL_PA = 101325.0
+GEOFENCE_PERIOD_S = 0.1
+FENCE, RALLY = 1, 2
+
+
+class GeoStore:
+    """Fence and rally items for the mission protocol (its ``geo`` hook) and the fence the
+    monitor checks."""
+
+    def __init__(self, home) -> None:
+        self.home = home
+        self.items: dict[int, tuple] = {FENCE: (), RALLY: ()}
+        self.fence = geofence.Fence()
+
+    def validate_item(self, item, mtype: int) -> int:
+        return geofence.validate_item(item, mtype)
+
+    def accept(self, mtype: int, items) -> tuple[int, int, str]:
+        if mtype == RALLY:
+            return geofence.ACCEPTED, -1, ""
+        fence, result, seq, why = geofence.build_fence(items, self.home)
+        if fence is None:
+            return result, seq, why
+        reason = fence.breach(0.0, 0.0, 0.0)
+        if reason:
+            return geofence.DENIED, -1, f"home would be {reason}"
+        return geofence.ACCEPTED, -1, ""
+
+    def rally_ned(self) -> list[tuple[float, float]]:
+        """The rally points, north/east metres from home (RTL picks the nearest)."""
+        out = []
+        for it in self.items[RALLY]:
+            n, e, _ = self.home.geodetic_to_ned(it.x * 1e-7, it.y * 1e-7, self.home.alt_amsl_m)
+            out.append((n, e))
+        return out
+
+    def store(self, mtype: int, items) -> None:
+        self.items[mtype] = tuple(items)
+        if mtype == FENCE:
+            fence, _, _, _ = geofence.build_fence(items, self.home)
+            self.fence = fence if fence is not None else geofence.Fence()
 
 
 class Px4Services:
@@ -49,10 +91,53 @@ class Px4Services:
         v.offboard_position = self.offboard_guidance
         self.position_targets = PositionTargetService(rt.router, v)
         rt.router.services.append(self.position_targets)
+        # geofence and rally points through the mission protocol
+        self.geo = GeoStore(v.home)
+        for svc in rt.router.services:
+            proto = getattr(svc, "protocol", None)
+            if proto is not None and hasattr(proto, "geo"):
+                proto.geo = self.geo
+        self._breach = ""
+        nav = getattr(getattr(rt, "navigator", None), "nav", None)
+        if nav is not None:
+            nav.rally_points = self.geo.rally_ned
 
     # -- runtime hooks -------------------------------------------------------------------------
     def schedule(self, scheduler) -> None:
         scheduler.every(LOG_PERIOD_S, self.logger.tick, "ulog")
+        scheduler.every(GEOFENCE_PERIOD_S, self.geofence_tick, "geofence")
+
+    # -- geofence ------------------------------------------------------------------------------
+    def geofence_tick(self, t_s: float) -> None:
+        """Breach detection on the estimate (what the vehicle knows), in the air only; the
+        action (GF_ACTION) once per breach, again after the vehicle was back inside."""
+        v = self.rt.vehicle
+        s = self.rt.store.values
+        if not v.armed or v.landed_state != LandedState.IN_AIR:
+            self._breach = ""
+            return
+        n, e, d = (float(c) for c in v.est.position_ned_m)
+        why = self.geo.fence.breach(n, e, -d, s["GF_MAX_HOR_DIST"], s["GF_MAX_VER_DIST"])
+        if not why:
+            self._breach = ""
+            return
+        if self._breach:
+            return
+        self._breach = why
+        act = int(s["GF_ACTION"])
+        if act == 0:
+            return
+        target = {2: FlightMode.AUTO_LOITER, 3: FlightMode.AUTO_RTL, 5: FlightMode.AUTO_LAND}
+        name = {1: "warning only", 2: "holding", 3: "returning", 4: "terminating", 5: "landing"}
+        self.rt.notify(Severity.CRITICAL, f"Geofence breached: {why}; {name[act]}")
+        if act == 4:
+            v.disarm(force=True)
+        elif act in target and v.mode != target[act]:
+            res = v.set_mode(target[act])
+            if not res.ok:
+                self.rt.notify(Severity.CRITICAL, f"geofence action refused: {res.text}")
+                if act != 5:
+                    v.set_mode(FlightMode.AUTO_LAND)
 
     def statustext(self, severity: int, text: str) -> None:
         self.logger.statustext(severity, text)
@@ -70,7 +155,7 @@ class Px4Services:
             return Result(DENIED, text="INJECT_FAILURE: unit, type and instance are whole numbers")
         result, text = self.failures.inject(int(vals[0]), int(vals[1]), int(inst))
         if result == 0:
-            self.rt.notify(M.MAV_SEVERITY_WARNING, text)  # every client and the log see it
+            self.rt.notify(Severity.WARNING, text)  # every client and the log see it
             return Result(result)
         return Result(result, text=text)
 

@@ -148,6 +148,8 @@ class Navigator:
         self._jumps_left: dict[int, int] = {}
         self._mission_done = False
         self._sticks = Sticks()
+        # rally points for RTL: () -> [(north_m, east_m), ...] from home (the runtime sets it)
+        self.rally_points: Callable[[], list[tuple[float, float]]] | None = None
         self._stick_hold_xy: tuple[float, float] | None = None
         self._stick_hold_alt: float | None = None
         self._stick_yaw: float | None = None
@@ -315,11 +317,17 @@ class Navigator:
         plan = []
         if state.altitude_m < p.rtl_return_alt_m - p.alt_rad_m:
             plan.append(_Act("goto", None, None, alt, radius_m=1e9))  # climb first, in place
-        plan.append(_Act("goto", 0.0, 0.0, alt))
+        # PX4's RTL_TYPE 0: the nearest of home and the rally points (issue 14)
+        dest, where = (0.0, 0.0), "home"
+        n0, e0 = state.position_ned_m[0], state.position_ned_m[1]
+        for i, (rn, re_) in enumerate(self.rally_points() if self.rally_points else ()):
+            if math.hypot(rn - n0, re_ - e0) < math.hypot(dest[0] - n0, dest[1] - e0):
+                dest, where = (rn, re_), f"rally point {i + 1}"
+        plan.append(_Act("goto", dest[0], dest[1], alt))
         if p.rtl_land_delay_s > 0:
-            plan.append(_Act("wait", 0.0, 0.0, alt, duration_s=p.rtl_land_delay_s))
-        plan.append(_Act("land", 0.0, 0.0))
-        self._say(4, f"RTL: return at {alt:.0f} m, then land")
+            plan.append(_Act("wait", dest[0], dest[1], alt, duration_s=p.rtl_land_delay_s))
+        plan.append(_Act("land", dest[0], dest[1]))
+        self._say(4, f"RTL: return to {where} at {alt:.0f} m, then land")
         return plan
 
     def _stopping_point(self, state: NavState) -> tuple[float, float]:

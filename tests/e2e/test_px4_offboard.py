@@ -66,7 +66,7 @@ async def test_offboard_position_velocity_body_and_global(sitl_factory):
 
         # offboard_velocity_ned: 2 m/s north for a while, then stop
         await offboard.set_velocity_ned(VelocityNedYaw(2.0, 0.0, 0.0, 90.0))
-        v = await wait_for(
+        await wait_for(
             telem.position_velocity_ned,
             lambda p: abs(p.velocity.north_m_s - 2.0) < 0.2,
             30,
@@ -89,7 +89,7 @@ async def test_offboard_position_velocity_body_and_global(sitl_factory):
 
         # offboard_velocity_body: heading 90 (east), forward 2 m/s = east in NED
         await offboard.set_velocity_body(VelocityBodyYawspeed(2.0, 0.0, 0.0, 0.0))
-        v = await wait_for(
+        await wait_for(
             telem.position_velocity_ned,
             lambda p: abs(p.velocity.east_m_s - 2.0) < 0.25,
             30,
