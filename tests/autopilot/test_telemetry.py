@@ -80,7 +80,9 @@ def test_request_message_one_shots_go_to_the_asking_peer(router, tele, peer):
     (av,) = router.sent("AUTOPILOT_VERSION")
     assert av.capabilities == CAPABILITIES
     assert av.capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
-    assert not av.capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    # fence and rally are built (issue 14): claimed, so QGC and MAVSDK offer them
+    assert av.capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    assert av.capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
     assert all(p is peer for _, p in router.out)
     svc.handle(_long(M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1), peer)
     svc.handle(_long(M.MAV_CMD_GET_HOME_POSITION), peer)
