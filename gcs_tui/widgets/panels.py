@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 from rich.text import Text
+from textual.markup import escape as escape_markup
 from textual.widgets import Static
 
+from gcs_tui.geo import distance_m, fmt_distance, fmt_duration
 from gcs_tui.store import GPS_FIX, LANDED_STATES, SEVERITY_NAMES, LogLine, VehicleView
 from gcs_tui.widgets.braille import Trace, render_plot
 from gcs_tui.widgets.horizon import render_horizon
@@ -112,13 +114,21 @@ class VehiclePanel(Static):
             t.append("no vehicle", style="grey50")
             self.update(t, layout=False)
             return
-        if v.armed:
+        if v.stale:
+            t.append(" STALE ", style="bold white on grey30")
+            t.append(f" last: {'ARMED' if v.armed else 'disarmed'} {v.mode}\n", style="grey50")
+        elif v.armed:
             t.append(" ARMED ", style="bold white on red")
+            t.append(f"  {v.mode}\n", style="bold cyan")
         else:
             t.append(" DISARMED ", style="bold black on green")
-        t.append(f"  {v.mode}\n", style="bold cyan")
+            t.append(f"  {v.mode}\n", style="bold cyan")
         landed = LANDED_STATES.get(v.landed_state, "—") if v.landed_state is not None else "—"
-        t.append(f"{landed}\n")
+        home = None
+        if None not in (v.lat_deg, v.lon_deg, v.home_lat_deg, v.home_lon_deg):
+            home = distance_m(v.lat_deg, v.lon_deg, v.home_lat_deg, v.home_lon_deg)
+        t.append(f"{landed}  ")
+        t.append(f"⏱ {fmt_duration(v.flight_time_s)}  ⌂ {fmt_distance(home)}\n", style="grey70")
         t.append("battery ")
         pct = v.battery_pct
         bstyle = (
@@ -141,6 +151,8 @@ class VehiclePanel(Static):
             t.append("NOT READY", style="bold red")
         for reason in v.prearm_reasons[-2:]:
             t.append(f"\n{reason}", style="yellow")
+        if v.stale:
+            t = stale(t)  # nothing here is live: no green "ready", no red "ARMED"
         self.update(t, layout=False)
 
 
@@ -179,13 +191,12 @@ class AttitudePanel(Static):
         ]
         pos = "—"
         if v.north_m is not None and v.east_m is not None:
-            pos = f"N{v.north_m:+.1f} E{v.east_m:+.1f}"
+            fmt = "+.1f" if max(abs(v.north_m), abs(v.east_m)) < 10 else "+.0f"
+            pos = f"N{v.north_m:{fmt}} E{v.east_m:{fmt}}"  # fits its 13 columns
         rows.append(("gs", _num(v.groundspeed_m_s, ".2f", " m/s"), "pos", pos))
         if v.lat_deg is not None and v.lon_deg is not None:
-            rows.append(
-                ("lat/lon", f"{v.lat_deg:.6f}", f"{v.lon_deg:.6f}", _num(v.heading_deg, ".0f", "°"))
-            )
-        key = tuple(rows)
+            rows.append(("lat/lon", f"{v.lat_deg:.6f}", f"{v.lon_deg:.6f}", heading(v.heading_deg)))
+        key = (*rows, v.stale)
         if key == self._last:
             return  # unchanged: no repaint
         self._last = key
@@ -193,8 +204,11 @@ class AttitudePanel(Static):
         for i, (label, a, b, c) in enumerate(rows):
             t.append(f"{label:<8}", style="grey62")
             t.append(f"{a:>10}", style="bold" if i else "grey62")
-            t.append(f"{b:>11}", style="magenta" if i and b not in ("vs", "pos") else "grey62")
+            setpoint = i and label in ("roll", "pitch", "yaw")  # only these columns are setpoints
+            t.append(f"{b:>11}", style="magenta" if setpoint else "bold" if i else "grey62")
             t.append(f"  {c}\n" if label == "gs" else f"{c:>13}\n", style="grey62")
+        if v.stale:
+            t = stale(t)
         self.update(t, layout=False)
 
 
@@ -251,16 +265,34 @@ class PlotView(LinesWidget):
         """Store windows for this plot's series (from TelemetryStore.window) at ``now_s``."""
         self._data = data
         self._now = now_s
-        legend = []
+        parts = []  # (plain text, colour) of each series' legend
         for i, (key, label) in enumerate(self.series):
             d = data.get(key)
             last = "—" if d is None or len(d[1]) == 0 else _legend_value(d[1][-1])
             ref = None if self.reference is None else self.reference.get(key)
             if ref and d is not None and len(d[1]):
                 last += f" ({(d[1][-1] - ref) / abs(ref) * 100.0:+.1f}%)"
-            color = SERIES_COLORS[i % len(SERIES_COLORS)]
-            legend.append(f"[{color}]━ {label} {last}[/]")
-        subtitle = "  ".join(legend) + f"  [#808080]{self.unit}, {self.window_s:.0f} s[/]"
+            parts.append((f"━ {label} {last}", SERIES_COLORS[i % len(SERIES_COLORS)]))
+        tail = f"{self.unit}, {self.window_s:.0f} s".lstrip(", ")
+        room = max(8, self.size.width - 6) if self.size.width else 200
+        # Too long for the border: drop the unit/window note, then the percentages, then
+        # shorten labels, so every series keeps its value instead of an ellipsis at the end.
+        texts = [t for t, _ in parts]
+        if len("  ".join(texts)) + len(tail) + 2 > room:
+            tail = ""
+        if len("  ".join(texts)) > room:  # shorter labels (values and changes stay)
+            texts = [
+                t.replace(f"━ {lab} ", f"━ {lab[:4]} ", 1)
+                for t, (_, lab) in zip(texts, self.series, strict=True)
+            ]
+        sep = "  "
+        if len(sep.join(texts)) > room:  # compact: "━s0 +4.455 +2.3%"
+            texts = [t.replace("━ ", "━", 1).replace(" (", " ").rstrip(")") for t in texts]
+            sep = " "
+        if len(sep.join(texts)) > room:  # then the changes in percent go
+            texts = [t.split(" ")[0] + " " + t.split(" ")[1] for t in texts]
+        legend = [f"[{c}]{escape_markup(t)}[/]" for t, (_, c) in zip(texts, parts, strict=True)]
+        subtitle = sep.join(legend) + (f"  [#808080]{escape_markup(tail)}[/]" if tail else "")
         if subtitle != self.border_subtitle:
             self.border_subtitle = subtitle
         self.invalidate()
@@ -278,6 +310,18 @@ class PlotView(LinesWidget):
             return [[("no data yet", "grey50")]]
         t1 = self._now
         return render_plot(traces, t1 - self.window_s, t1, w, h, self.min_span, self.unit)
+
+
+def stale(t: Text) -> Text:
+    """``t`` greyed out (the link is lost: the numbers are old)."""
+    return Text(t.plain, style="grey42")
+
+
+def heading(deg: float | None) -> str:
+    """0..359° (never '360°' for a heading a hair below north)."""
+    if deg is None:
+        return "—"
+    return f"{round(deg) % 360:.0f}°"
 
 
 def _legend_value(v: float) -> str:
