@@ -16,13 +16,22 @@ The runtime adds its own after these (prearm announcements, telemetry, flight lo
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 from autopilot.scheduler import Scheduler, Task
 
 if TYPE_CHECKING:
-    from autopilot.sim_io import SimBridge
     from autopilot.vehicle import Vehicle
+
+
+class Plant(Protocol):
+    """The SITL bridge as the schedule sees it (``autopilot.sim_io.SimBridge``)."""
+
+    @property
+    def physics_dt_s(self) -> float: ...
+
+    def control_tick(self, t_s: float) -> None: ...
+
 
 SERVICES_PERIOD_S = 0.01
 SLOW_PERIOD_S = 0.05
@@ -30,7 +39,7 @@ SLOW_PERIOD_S = 0.05
 
 def schedule_flight(
     s: Scheduler,
-    bridge: SimBridge,
+    bridge: Plant,
     vehicle: Vehicle,
     services: Callable[[float], None] | None = None,
 ) -> Task:
@@ -51,7 +60,7 @@ class HeadlessFlight:
     the run early.
     """
 
-    def __init__(self, bridge: SimBridge, vehicle: Vehicle) -> None:
+    def __init__(self, bridge: Plant, vehicle: Vehicle) -> None:
         self.bridge = bridge
         self.vehicle = vehicle
         self.scheduler = Scheduler(bridge.physics_dt_s, None)

@@ -137,8 +137,7 @@ class Runtime:
         )
 
     def _build_vehicle(self) -> None:
-        from autopilot.sim_io import SimBridge, SimSetupError, load_airframe
-        from simulator import Simulation
+        from autopilot.sim_io import SimBridge, SimSetupError, load_airframe, simulation
 
         cfg = self.cfg
         ts = 1.0 / self.store["CTL_RATE_HZ"]
@@ -148,7 +147,7 @@ class Runtime:
             raise StartupError(str(exc)) from None
         from autopilot.vehicle import Vehicle
 
-        self.sim = Simulation(p, seed=cfg.seed, noise=bool(self.store["SIM_NOISE"]))
+        self.sim = simulation(p, cfg.seed, bool(self.store["SIM_NOISE"]))
         self.bridge = SimBridge(self.sim, self.store, self.notify)
         self.vehicle = Vehicle(
             self.bridge.airframe,

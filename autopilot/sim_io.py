@@ -55,6 +55,11 @@ def load_airframe(preset: str, path: Path | None, ts_s: float) -> SimParams:
     return p
 
 
+def simulation(airframe: SimParams, seed: int, noise: bool) -> Simulation:
+    """A fresh plant: the simulator for ``airframe`` with one seed for every random stream."""
+    return Simulation(airframe, seed=seed, noise=noise)
+
+
 class SimBridge:
     """Plant <-> flight controller for one :class:`simulator.Simulation`.
 
