@@ -155,15 +155,18 @@ class ControlDesign:
     stability_radius: float | None = None
     """Projection rejects a step whose design closed loop has a root with modulus >= this;
     None = 0.95 at Ts >= 0.05 s, else 0.995 (CONTROL_SPEC §2)."""
-    adapt_leak: float = 0.0
+    adapt_leak: float = 0.5
     """sigma-modification (Ioannou & Sun): leakage of theta toward the nominal design at this
-    rate [1/s]; 0 = off (CONTROL_SPEC's plain MIT)."""
-    adapt_dead_zone: float = 0.0
+    rate [1/s] (a 2 s return time: bounded parameters under a bounded disturbance, where
+    plain MIT drifts); 0 = off (CONTROL_SPEC's plain MIT)."""
+    adapt_dead_zone: float = 0.0021
     """Dead zone on the model-following error |y - ym| of the attitude channels [rad]: no
-    adaptation while the error is within it; 0 = off."""
+    adaptation while the error is within it; 0 = off. Default: 3 sigma + |mean| of the
+    estimator's attitude error in the noisy "sensors" scenario, worst axis (pitch: 3 x 0.022 +
+    0.054 = 0.12 deg; docs/CONTROL.md)."""
     adapt_dead_zone_alt_m: float = 0.0
     """The same for the altitude channel [m]."""
-    adapt_robust: bool = False
+    adapt_robust: bool = True
     """Robust projection: refuse a step unless the closed loop is also stable with every
     vertex plant of the uncertainty set (gain x robust_gain_range, lag x robust_lag_range),
     not only with the design model."""

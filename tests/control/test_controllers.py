@@ -15,6 +15,11 @@ from .plants import LinearPlant, rst_closed_loop, rst_loop_poly, theta_polys
 PAPER_I = (0.3105, 0.2112, 0.2215)
 
 
+PLAIN = {"adapt_robust": False, "adapt_leak": 0.0, "adapt_dead_zone": 0.0}
+"""CONTROL_SPEC's plain MIT (no vertex projection, leakage or dead zone): what the tests of
+the MIT rule itself use; the robust defaults have their own tests."""
+
+
 def design(ts=0.01, **kw):
     return ControlDesign.from_vehicle(0.785, PAPER_I, 0.03, ts_s=ts, **kw)
 
@@ -129,7 +134,7 @@ def test_mit_adaptation_reduces_model_following_error():
     uc = lambda k: np.array([0.05 if (k // 150) % 2 else -0.05, 0, 0, 0])  # noqa: E731
     errs = {}
     for gain in (1e-9, 1.0):
-        d = design(0.01, adapt_gain=gain)
+        d = design(0.01, adapt_gain=gain, **PLAIN)
         ctrl = make_controller("fhybrid", d)
         ctrl.reset(np.zeros(4))
         plant = mismatched_plant(d, (0.6, 1, 1, 1), 0.03, np.zeros(4))
@@ -144,7 +149,7 @@ def test_mit_adaptation_reduces_model_following_error():
 
 
 def test_projection_keeps_parameters_in_band_and_loop_stable():
-    d = design(0.01, adapt_gain=50.0)
+    d = design(0.01, adapt_gain=50.0, **PLAIN)
     ctrl = make_controller("fhybrid", d)
     ctrl.reset(np.zeros(4))
     plant = mismatched_plant(d, (0.3, 2.5, 0.5, 1.8), 0.06, np.zeros(4))
@@ -269,7 +274,7 @@ def test_rls_converges_on_known_plant(structured):
 
 @pytest.mark.parametrize("name", ["fhybrid", "arst"])
 def test_frozen_adaptation_keeps_parameters(name):
-    d = design(0.01)
+    d = design(0.01, **PLAIN)
     ctrl = make_controller(name, d)
     ctrl.reset(np.zeros(4))
     ctrl.freeze(True)
@@ -298,7 +303,7 @@ def test_adaptation_keeps_unit_dc_gain_and_bounded_low_frequency_gain():
     coefficients) drift to 2.5x nominal in flight: a steady gain of 0.4 and setpoint steps
     that crept in over seconds. The adaptation keeps T(1) = S(1) exactly and S(1) within the
     projection band of its nominal value, whatever the plant error."""
-    d = design(0.01, adapt_gain=20.0)
+    d = design(0.01, adapt_gain=20.0, **PLAIN)
     ctrl = make_controller("fhybrid", d)
     ctrl.reset(np.zeros(4))
     plant = mismatched_plant(d, (0.3, 2.5, 0.5, 1.8), 0.06, np.zeros(4))
@@ -348,3 +353,51 @@ def test_rls_prior_is_the_uncertainty_sets_spread():
     assert sig[3] >= 0.45 * ch.B[0] * (1 - 1e-9)  # at least the gain spread (lag adds more)
     scalar = make_controller("arst", design(0.01, rls_prior="scalar"))
     np.testing.assert_array_equal(np.diag(scalar._x[1, 6:42].reshape(6, 6)), np.full(6, 100.0))
+
+
+def test_robust_projection_protects_every_vertex_plant():
+    """The default (robust) projection: after every accepted step the closed loop with each
+    vertex plant of the uncertainty set decays at least as fast as the nominal design's slowest
+    vertex loop; plain MIT on the same run leaves that bound (the audit's robust case: r0, r1,
+    s2 pinned on the box, the true loop unstable)."""
+    from autopilot.control.controllers import _spectral_radius, _vertex_plants
+
+    worst_over = {}
+    for robust in (True, False):
+        d = design(0.01, adapt_gain=20.0, adapt_robust=robust, adapt_leak=0.0, adapt_dead_zone=0.0)
+        ref = make_controller("fhybrid", design(0.01))
+        bound = ref.vertex_radius
+        ctrl = make_controller("fhybrid", d)
+        ctrl.reset(np.zeros(4))
+        plant = mismatched_plant(d, (0.6, 1.4, 0.7, 1.3), 0.06, np.zeros(4))
+        over = 0.0
+        for k in range(600):
+            y = plant.output()
+            uc = np.full(4, 0.05 if (k // 100) % 2 else -0.05)
+            plant.push(y, ctrl.step(y, uc).copy())
+            if k % 20:
+                continue
+            th = ctrl.parameters()
+            for c, ch in enumerate(d.channels):
+                R, S = np.r_[1.0, th[c, :2]], th[c, 2:5]
+                rho = max(_spectral_radius(A, B, R, S) for A, B in _vertex_plants(d, ch))
+                over = max(over, rho - bound[c])
+        worst_over[robust] = over
+    assert worst_over[True] <= 1e-8
+    assert worst_over[False] > 1e-4  # the test would be empty if plain MIT stayed inside
+
+
+def test_leakage_pulls_theta_back_to_nominal():
+    """sigma-modification: with no error (perfect model, e = 0) a displaced theta decays to the
+    nominal design at the leak rate."""
+    d = design(0.01, adapt_leak=0.5, adapt_dead_zone=0.0, adapt_robust=False)
+    ctrl = make_controller("fhybrid", d)
+    ctrl.reset(np.zeros(4))
+    nominal = ctrl.parameters()
+    ctrl._x[0, 6] = 0.1 * nominal[0, 5]  # t1 (nominally 0; T only, the loop stays stable)
+    plant = nominal_plant(d, np.zeros(4))
+    for _ in range(200):  # 2 s
+        y = plant.output()
+        plant.push(y, ctrl.step(y, np.zeros(4)).copy())
+    off = ctrl.parameters()[0, 6] / (0.1 * nominal[0, 5])
+    assert off == pytest.approx((1 - 0.01 * 0.5) ** 200, rel=0.05)
