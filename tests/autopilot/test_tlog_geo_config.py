@@ -68,7 +68,7 @@ def test_flags_override_the_config_file(tmp_path: Path):
         ({"duration": -1}, "duration"),
         ({"sysid": 0}, "sysid"),
         ({"preset": "big"}, "preset"),
-        ({"controller": "pid"}, "controller"),
+        ({"controller": "lqr"}, "controller"),  # pid and rst are real controllers now
         ({"out": ["udp:nohost"]}, "udp:HOST:PORT"),
         ({"bogus": 1}, "unknown option"),
     ],

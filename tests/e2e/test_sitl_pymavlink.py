@@ -207,7 +207,9 @@ def test_tlog_records_both_directions_for_mavlogdump(sitl_factory, tmp_path):
     command(conn, 400, 0, 0)
     conn.close()
     assert sitl.stop() == 0
-    (tlog,) = logdir.glob("*.tlog")
+    # one tlog per link (sequence numbers are per link); the client is on the first link,
+    # whose file has the plain name
+    (tlog,) = [p for p in logdir.glob("*.tlog") if "-link" not in p.name]
     dump = os.path.join(os.path.dirname(sys.executable), "mavlogdump.py")
     out = subprocess.run(
         [
