@@ -125,12 +125,16 @@ def test_qgc_initial_connect_sequence_completes_without_timeouts(sitl):
     current = qgc.recv("CURRENT_MODE", 2.0)
     assert current is not None and current.custom_mode == hb.custom_mode
 
-    # 3. Component metadata, then the deprecated component information: refused at once.
-    for msg_id in (COMPONENT_METADATA, COMPONENT_INFORMATION):
+    # 3. Component metadata (the vehicle publishes its parameter metadata over MAVLink FTP, as
+    # PX4 does): accepted at once; the deprecated component information: refused at once.
+    for msg_id, result in (
+        (COMPONENT_METADATA, mavutil.mavlink.MAV_RESULT_ACCEPTED),
+        (COMPONENT_INFORMATION, mavutil.mavlink.MAV_RESULT_UNSUPPORTED),
+    ):
         qgc.request_message(msg_id)
         ack = qgc.ack_for(MAV_CMD_REQUEST_MESSAGE, msg_id)
         assert ack is not None, f"no COMMAND_ACK for REQUEST_MESSAGE({msg_id})"
-        assert ack.result == mavutil.mavlink.MAV_RESULT_UNSUPPORTED
+        assert ack.result == result, (msg_id, ack.result)
 
     # 4. Parameters: PX4 hash check first, then the whole list from component 0.
     qgc.conn.mav.param_request_read_send(1, 1, b"_HASH_CHECK", -1)
