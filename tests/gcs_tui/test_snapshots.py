@@ -72,6 +72,10 @@ def test_mission_progress(snap_compare):
     async def show(pilot) -> None:
         await pilot.press("4")
         await pilot.pause(0.1)
+        # the screen's auto-download runs in a worker: let it end (the idle vehicle has no
+        # mission) before drawing, or the picture depends on how fast the machine is
+        await app.workers.wait_for_complete()
+        await pilot.pause(0.1)
         app.screen.show_items(load_mission_file(DATA / "square.plan"))
         await pilot.pause(0.3)
 
