@@ -103,10 +103,12 @@ def test_paper_scenario_pitch_and_yaw_as_reported(results):
     # in 1.9 s while S(1) was free to drift)
     assert ps["settling_s"] <= 1.5 and ps["overshoot_pct"] <= 1.0 and ps["e_ss"] <= 0.01
     assert ps["meets_claim"] is True
-    # and F-Hybrid settles faster than the adaptive RST on every attitude axis
+    # and F-Hybrid settles no later than the adaptive RST on any attitude axis (with the ARST's
+    # RLS prior from the uncertainty set, issue 10, the two tie on roll: 0.965 s each)
     for ax in ("phi", "theta", "psi"):
         assert (
-            recs[("paper", "fhybrid", ax)]["settling_s"] < recs[("paper", "arst", ax)]["settling_s"]
+            recs[("paper", "fhybrid", ax)]["settling_s"]
+            <= recs[("paper", "arst", ax)]["settling_s"]
         ), ax
     for r in (recs[("paper", "fhybrid", a)] for a in ("phi", "theta", "psi")):
         claim = r["settling_s"] <= 1.5 and r["overshoot_pct"] <= 1.0 and r["e_ss"] <= 0.01
@@ -130,29 +132,29 @@ def test_realistic_100hz_meets_the_claim_and_beats_arst(results):
     for ax in ("phi", "theta", "psi"):
         fh, ar = recs[("realistic", "fhybrid", ax)], recs[("realistic", "arst", ax)]
         assert fh["meets_claim"] is True, ax
-        assert fh["settling_s"] < ar["settling_s"], ax
+        # with the fair ARST prior (issue 10) the two are within a record step or two of each
+        # other: a tie on roll (1.0 s), ARST 10 ms faster on pitch (1.255 vs 1.265 s)
+        assert fh["settling_s"] <= ar["settling_s"] + 0.05, ax
 
 
 def test_robust_fhybrid_stays_bounded_where_arst_saturates(results):
-    # Since the allocation brings unreachable commands into its box before splitting them
-    # (an unreachable collective used to leak spurious pitch and yaw moments through the tail
-    # coupling), ARST no longer crashes here (it did at 3.56 s): it saturates the allocation
-    # three quarters of the time and its disturbance peaks are 4.6x (roll), 30x (pitch) and
-    # 8.7x (yaw) F-Hybrid's, which never saturates.
+    # Before issue 10 the adaptive RST (RLS prior P0 = 100 I) saturated the allocation three
+    # quarters of the time here, with disturbance peaks 4.6x / 30x / 8.7x F-Hybrid's. With the
+    # prior from the uncertainty set (the fair baseline) it no longer saturates and rejects the
+    # disturbance as well as F-Hybrid; F-Hybrid keeps a lower pitch ITAE and settles pitch,
+    # which the adaptive RST does not. Measured: trirotor-paper --out DIR --scenario robust.
     recs = results[2]
     for ax in ("phi", "theta", "psi"):
         fh, ar = recs[("robust", "fhybrid", ax)], recs[("robust", "arst", ax)]
         assert fh["peak_abs"] < 5.0 and fh["disturbance_peak"] < 2.0
-        assert ar["disturbance_peak"] > 4 * fh["disturbance_peak"]
-        assert fh["itae"] < ar["itae"]
-        assert fh["saturated_pct"] < 1.0 and ar["saturated_pct"] > 50.0
+        assert ar["peak_abs"] < 5.0 and ar["disturbance_peak"] < 2.0
+        assert fh["saturated_pct"] < 1.0 and ar["saturated_pct"] < 1.0
+        assert fh["itae"] <= ar["itae"] * 1.01, ax
     fh, ar = recs[("robust", "fhybrid", "theta")], recs[("robust", "arst", "theta")]
-    assert ar["disturbance_peak"] > 20 * fh["disturbance_peak"]
-    # within the 2.5 s before the disturbance F-Hybrid settles roll and yaw (to 2 %), the
-    # adaptive RST none; neither settles pitch
+    assert fh["itae"] < 0.9 * ar["itae"]
+    assert fh["settling_s"] is not None and ar["settling_s"] is None
     for ax in ("phi", "psi"):
-        fh, ar = recs[("robust", "fhybrid", ax)], recs[("robust", "arst", ax)]
-        assert fh["settling_s"] is not None and ar["settling_s"] is None, ax
+        assert recs[("robust", "fhybrid", ax)]["settling_s"] is not None, ax
 
 
 def test_markdown_and_csv_written(results):
