@@ -477,7 +477,12 @@ class DurableWriter:
     for the disk; only :meth:`flush` (at shutdown) does.
     """
 
-    def __init__(self, path: Path, write: Callable[[Path, bytes], None] = atomic_write) -> None:
+    def __init__(
+        self,
+        path: Path,
+        write: Callable[[Path, bytes], None] = atomic_write,
+        name: str = "params-writer",
+    ) -> None:
         self.path = Path(path)
         self._write = write
         self._cv = threading.Condition()
@@ -487,7 +492,7 @@ class DurableWriter:
         self._failures: list[tuple[int, Exception]] = []
         self._stop = False
         self.writes = 0
-        self._thread = threading.Thread(target=self._run, name="params-writer", daemon=True)
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._thread.start()
 
     def submit(self, gen: int, data: bytes) -> None:

@@ -344,6 +344,8 @@ class Runtime:
             self.params = None
         if getattr(self, "px4", None) is not None:
             self.px4.close()
+        if getattr(self, "signing", None) is not None:
+            self.signing.close()  # the vehicle's signing timestamp on disk (spec: at shutdown)
         if self.tlog is not None:
             self.tlog.close()
         for lk in self.links:

@@ -26,6 +26,14 @@ UDP link it is refused with a STATUSTEXT. The key is stored atomically (mode 060
 ``--signing-key`` file when there is one. A zero key with a zero timestamp (MAVProxy's
 ``signing remove``) switches signing off. SETUP_SIGNING frames are never written to the tlog.
 
+The vehicle's timestamp is persisted, as the spec asks of a system that may lack a reliable
+clock: with a ``--signing-key`` file, the newest timestamp is written to ``KEYFILE.timestamp``
+(fsync'd atomic replace, in a background thread) at most once a minute of wall time and at
+shutdown, and read back at start. The vehicle's time never starts behind it, so after a restart
+with a clock set back (no RTC, a VM snapshot) a frame captured before the last save is still
+stale, not fresh. An unreadable or corrupt timestamp file is reported and ignored (the wall
+clock still bounds freshness).
+
 Key file: 32 raw bytes, or 64 hex characters, or any other text used as a passphrase and hashed
 with SHA-256 (what MAVProxy's ``signing setup PASSPHRASE`` does). MAVSDK cannot sign: do not
 give a key when it is a client.
@@ -44,9 +52,11 @@ from pathlib import Path
 from autopilot.mavlink.codec import M
 from autopilot.mavlink.link import Link
 from autopilot.mavlink.router import Peer, Router
+from autopilot.parameters import DurableWriter, atomic_write
 
 EPOCH_2015_S = 1420070400  # MAVLink signing timestamps count 10 us ticks since 2015-01-01
 FRESH_TICKS = 6_000_000  # one minute in 10 us ticks
+SAVE_EVERY_US = 60_000_000  # persist the vehicle's timestamp once a minute (the spec's figure)
 SIGNATURE_LEN = 13  # link id (1) + timestamp (6) + signature (6)
 MAVLINK_IFLAG_SIGNED = 0x01
 UNSIGNED_ANYWHERE = frozenset({M.MAVLINK_MSG_ID_RADIO_STATUS})
@@ -108,12 +118,62 @@ class Signing:
         self.log = log or (lambda text: None)
         self.stats = SigningStats()
         self.streams: dict[tuple[int, int, int], int] = {}
-        self.timestamp = signing_timestamp(clock_us())
+        self._saved_ts = self._load_timestamp()  # what is on disk (0: nothing usable)
+        self.timestamp = max(signing_timestamp(clock_us()), self._saved_ts)
+        self._saved_at_us = clock_us()
+        self._writer: DurableWriter | None = None
         self.key: bytes | None = None
         self.set_key(key)
         router.accept = self.accept
 
     # -- state ---------------------------------------------------------------------------------
+    @property
+    def timestamp_path(self) -> Path | None:
+        """Where the vehicle's timestamp is kept: beside the key file (None without one)."""
+        if self.key_path is None:
+            return None
+        return self.key_path.with_name(self.key_path.name + ".timestamp")
+
+    def _load_timestamp(self) -> int:
+        path = self.timestamp_path
+        if path is None:
+            return 0
+        try:
+            text = path.read_text(encoding="ascii").strip()
+        except FileNotFoundError:
+            return 0
+        except (OSError, UnicodeDecodeError) as exc:
+            self.log(f"warning: signing timestamp {path} not read ({exc}); using the clock")
+            return 0
+        if not text.isdigit() or int(text) >= 2**48:
+            self.log(f"warning: signing timestamp {path} is corrupt ({text[:20]!r}); ignored")
+            return 0
+        return int(text)
+
+    def save_timestamp(self, wait: bool = False) -> None:
+        """Hand the vehicle's timestamp to the background writer (``wait``: until on disk)."""
+        path = self.timestamp_path
+        if path is None or self.key is None:
+            return
+        ts = self.now()
+        if ts != self._saved_ts:
+            if self._writer is None:
+                self._writer = DurableWriter(path, name="signing-timestamp")
+            self._writer.submit(ts, f"{ts}\n".encode("ascii"))
+            self._saved_ts = ts
+        if wait and self._writer is not None:
+            self._writer.flush()
+            _, failures = self._writer.poll()
+            for _gen, exc in failures:
+                self.log(f"error: signing timestamp not stored in {path}: {exc}")
+
+    def close(self) -> None:
+        """At shutdown: the timestamp on disk, the writer stopped."""
+        self.save_timestamp(wait=True)
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+
     def now(self) -> int:
         """The vehicle's timestamp: the wall clock, or the newest accepted one if later."""
         self.timestamp = max(self.timestamp, signing_timestamp(self.clock_us()))
@@ -197,14 +257,13 @@ class Signing:
         self.timestamp = max(self.timestamp, int(msg.initial_timestamp))
         self.set_key(key)
         where = self._store(key)
+        self.save_timestamp()
         self.router.statustext(M.MAV_SEVERITY_NOTICE, f"signing key set{where}", peer)
         return True
 
     def _store(self, key: bytes | None) -> str:
         if self.key_path is None:
             return " (not stored: no --signing-key file)"
-        from autopilot.parameters import atomic_write
-
         try:
             if key is None:
                 with contextlib.suppress(FileNotFoundError):
@@ -226,6 +285,13 @@ class Signing:
             sig = enc.mav.signing
             if sig.timestamp < t:
                 sig.timestamp = t
+        wall = self.clock_us()
+        if wall - self._saved_at_us >= SAVE_EVERY_US:
+            self._saved_at_us = wall
+            self.save_timestamp()
+            if self._writer is not None:
+                for _gen, exc in self._writer.poll()[1]:
+                    self.log(f"error: signing timestamp not stored: {exc}")
 
 
 def setup_signing(

@@ -211,3 +211,54 @@ def test_key_files(tmp_path):
         load_key(tmp_path / "empty.key")
     with pytest.raises(SigningError, match="cannot read"):
         load_key(tmp_path / "missing.key")
+
+
+def test_the_vehicle_timestamp_survives_a_restart_with_the_clock_set_back(tmp_path):
+    """Spec: a system without a reliable clock keeps its timestamp across restarts. A frame
+    captured while the first run was up is refused after a restart whose clock is 10 minutes
+    behind; a frame newer than the saved time still passes."""
+    key_file = tmp_path / "key"
+    key_file.write_bytes(KEY)
+    clock = Clock()
+    _r, _link, _sink, signing = _router_with_key_file(clock, key_file)
+    captured = _frame(_client(KEY, unix_s=clock.us / 1e6))
+    clock.us += 5 * 60 * 1_000_000  # five minutes of flight: the tick saves once a minute
+    for _ in range(5):
+        signing.tick(0.0)
+    signing.close()
+    saved = int((tmp_path / "key.timestamp").read_text())
+    assert saved >= signing_timestamp(clock.us)
+
+    back = Clock()
+    back.us = clock.us - 10 * 60 * 1_000_000  # rebooted with a clock 10 min behind
+    r2, link2, sink2, signing2 = _router_with_key_file(back, key_file)
+    assert signing2.now() >= saved
+    _feed(r2, link2, captured, ("a", 1))
+    assert sink2.got == []
+    assert signing2.stats.stale == 1
+    _feed(r2, link2, _frame(_client(KEY, unix_s=clock.us / 1e6 + 1)), ("a", 1))
+    assert sink2.got == ["PING"]
+
+
+def test_a_corrupt_timestamp_file_is_reported_and_ignored(tmp_path):
+    key_file = tmp_path / "key"
+    key_file.write_bytes(KEY)
+    (tmp_path / "key.timestamp").write_text("not a number\n")
+    logged = []
+    link = FakeLink()
+    r = Router([link], sysid=1)
+    clock = Clock()
+    signing = setup_signing(r, KEY, clock, key_file, log=logged.append)
+    assert signing.now() == signing_timestamp(clock.us)
+    assert any("corrupt" in line for line in logged)
+    signing.close()
+    assert int((tmp_path / "key.timestamp").read_text()) == signing_timestamp(clock.us)
+
+
+def _router_with_key_file(clock, key_file):
+    link = FakeLink()
+    r = Router([link], sysid=1)
+    signing = setup_signing(r, KEY, clock, key_file)
+    sink = Sink()
+    r.services.extend([signing, sink])
+    return r, link, sink, signing
