@@ -28,6 +28,8 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
+from autopilot.control.polynomials import spectral_radius
+
 N_FREQ = 20000
 
 
@@ -44,7 +46,7 @@ def rst_loop(A, B, R, S, ts_s: float, w: np.ndarray | None = None):
 
 
 def rst_spectral_radius(A, B, R, S) -> float:
-    return float(np.max(np.abs(np.roots(np.polyadd(np.polymul(A, R), np.polymul(B, S))))))
+    return spectral_radius(A, B, R, S)
 
 
 def axis_state_space(gain_k: float, tau_s: float, ts_s: float):

@@ -19,7 +19,7 @@ from autopilot.control import kernels as K
 from autopilot.control.design import CHANNELS, ControlDesign
 from autopilot.control.fuzzy import FuzzySurface, load_surface
 from autopilot.control.pid import PIDController
-from autopilot.control.polynomials import zoh_axis_model
+from autopilot.control.polynomials import spectral_radius, zoh_axis_model
 
 DEG = 180.0 / math.pi
 RECENTRE = {"phi": math.inf, "theta": math.inf, "psi": math.pi, "h": 2.0}
@@ -92,10 +92,6 @@ def _vertex_plants(design: ControlDesign, ch) -> list[tuple[np.ndarray, np.ndarr
     return out
 
 
-def _spectral_radius(A, B, R, S) -> float:
-    return float(np.max(np.abs(np.roots(np.polyadd(np.polymul(A, R), np.polymul(B, S))))))
-
-
 class FHybridController(_ChannelBank):
     """F-Hybrid: RST pole placement + normalised MIT-rule MRAC + Mamdani supervisor.
 
@@ -160,9 +156,9 @@ class FHybridController(_ChannelBank):
             )
             if design.adapt_robust:
                 kept = []
-                worst = _spectral_radius(ch.A, ch.B, ch.R, ch.S)
+                worst = spectral_radius(ch.A, ch.B, ch.R, ch.S)
                 for A, B in _vertex_plants(design, ch):
-                    rho = _spectral_radius(A, B, ch.R, ch.S)
+                    rho = spectral_radius(A, B, ch.R, ch.S)
                     if rho < 1.0:  # a vertex the nominal design itself loses is not a guard
                         kept.append((A, B))
                         worst = max(worst, rho)

@@ -18,6 +18,7 @@ from autopilot.control.polynomials import (
     closed_loop_poles,
     desired_polynomials,
     literal_axis_model,
+    pmul,
     solve_diophantine_fixed,
     zoh_axis_model,
 )
@@ -63,11 +64,11 @@ class ChannelDesign:
     @property
     def Ac(self) -> np.ndarray:
         """Designed characteristic polynomial ``A0 Am`` (deg 5)."""
-        return np.polymul(self.A0, self.Am)
+        return pmul(self.A0, self.Am)
 
     @property
     def T(self) -> np.ndarray:
-        return np.polymul([self.t0, self.t1], self.A0)
+        return pmul([self.t0, self.t1], self.A0)
 
     @property
     def theta(self) -> np.ndarray:
@@ -110,8 +111,8 @@ def design_channel(
     Am, A0 = desired_polynomials(poles_rad_s, observer_rad_s, ts_s)
     Hr = np.array([1.0, -1.0]) if integral else np.ones(1)
     if integral:
-        A0 = np.polymul(A0, A0)
-    R, S, _ = solve_diophantine_fixed(A, B, np.polymul(A0, Am), Hr)
+        A0 = pmul(A0, A0)
+    R, S, _ = solve_diophantine_fixed(A, B, pmul(A0, Am), Hr)
     b1 = float(np.sum(B))
     if abs(b1) < 1e-300:
         raise DesignError(f"{name}: B(1) = 0, no DC gain to track with")

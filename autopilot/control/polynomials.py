@@ -162,12 +162,35 @@ def solve_diophantine_fixed(
     lead[: Ap.shape[0]] = Ap  # A Hr q^2 (R' = q^2 + ...)
     x = np.linalg.solve(M, Ac[1:] - lead[1:])
     Rp = np.array([1.0, x[0], x[1]])
-    return np.polymul(Hr, Rp), x[2:].copy(), Rp
+    return pmul(Hr, Rp), x[2:].copy(), Rp
+
+
+def pmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a b``: the values ``np.polymul`` gives (it also strips leading zeros, which
+    :func:`padd` and ``np.roots`` make irrelevant) at a fraction of its cost (numpy 2's
+    ``poly1d`` round trip costs ~0.4 ms a product; a controller redesign makes ~80)."""
+    return np.convolve(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+
+
+def padd(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a + b`` aligned on the constant term, as ``np.polyadd``."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if a.shape[0] < b.shape[0]:
+        a, b = b, a
+    out = a.copy()
+    out[a.shape[0] - b.shape[0] :] += b
+    return out
 
 
 def closed_loop_poles(A: np.ndarray, B: np.ndarray, R: np.ndarray, S: np.ndarray) -> np.ndarray:
     """Roots of ``A R + B S`` (design-time only; the loop uses :func:`schur_stable`)."""
-    return np.roots(np.polyadd(np.polymul(A, R), np.polymul(B, S)))
+    return np.roots(padd(pmul(A, R), pmul(B, S)))
+
+
+def spectral_radius(A: np.ndarray, B: np.ndarray, R: np.ndarray, S: np.ndarray) -> float:
+    """The largest root modulus of ``A R + B S`` (< 1: the closed loop is stable)."""
+    return float(np.max(np.abs(closed_loop_poles(A, B, R, S))))
 
 
 @numba.njit(cache=True)

@@ -124,6 +124,8 @@ class Vehicle:
         self._adapt_locked = False  # True after a loss-of-control recovery, until disarmed
         self.loss_of_control_count = 0
         self.ts_s = float(ts_s)
+        self._redesign_pending: list[str] = []
+        self.redesigns = 0  # coalesced CTL_* redesigns since start (the first design excluded)
         self._install_param_hooks()
         self.rebuild_controller()
         self._idle_act = Actuation(self._idle, 0.0, np.zeros(3), 0.0, False)
@@ -168,10 +170,24 @@ class Vehicle:
         s.on_change("CTL_", lambda n, v: self._controller_param_changed(n))
 
     def _controller_param_changed(self, name: str) -> None:
+        """A CTL_* change (only possible disarmed) marks the design stale; the redesign runs
+        once, before the next control sample or arming, however many changes came in between
+        (a redesign costs tens of ms: a burst of PARAM_SETs, QGC loading a parameter file or a
+        flood, costs one, not one per value)."""
         if name == "CTL_RATE_HZ":
             return  # the runtime changes the schedule, then redesigns (or defers to restart)
+        if name not in self._redesign_pending:
+            self._redesign_pending.append(name)
+
+    def apply_pending_redesign(self) -> None:
+        """Redesign now if CTL_* parameters changed since the last design (see above)."""
+        if not self._redesign_pending:
+            return
+        names, self._redesign_pending = sorted(self._redesign_pending), []
+        self.redesigns += 1
         if self.rebuild_controller():
-            self.notify(Severity.INFO, f"{self.controller_name} controller redesigned ({name})")
+            shown = ", ".join(names[:4]) + (f" +{len(names) - 4}" if len(names) > 4 else "")
+            self.notify(Severity.INFO, f"{self.controller_name} controller redesigned ({shown})")
 
     # -- the control sample --------------------------------------------------------------------
     def control_step(
@@ -183,6 +199,8 @@ class Vehicle:
         self.sensors = sens
         self.esc_rad_s = esc_rad_s
         self.battery = battery
+        if self._redesign_pending:
+            self.apply_pending_redesign()
         # disarmed on the ground the estimator converges fast (bias learnt before take-off)
         at_rest = not self.armed and self.landed_state == LandedState.ON_GROUND
         est = self.estimator.update(sens, self.ts_s, at_rest)
@@ -390,6 +408,7 @@ class Vehicle:
     def arm(self, force: bool = False) -> Outcome:
         if self.armed:
             return Outcome(ResultCode.ACCEPTED)
+        self.apply_pending_redesign()  # arm with the design the parameters describe now
         if self.fc is None:
             return Outcome(
                 ResultCode.DENIED, f"arming refused: controller unavailable: {self.design_error}"

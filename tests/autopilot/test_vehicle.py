@@ -153,11 +153,40 @@ def test_auto_modes_are_refused_without_a_navigator(vehicle):
 def test_controller_parameters_apply_when_disarmed_and_are_refused_armed(vehicle):
     old = vehicle.fc
     assert vehicle.store.set("CTL_TYPE", 1) is None
+    run(vehicle, 0.01)  # the redesign runs before the next control sample
     assert vehicle.fc is not old and vehicle.controller_name == "arst"
     run(vehicle, 0.1)
     vehicle.arm()
     reason = vehicle.store.set("CTL_POLE_SLOW", 5)
     assert reason is not None and "disarmed" in reason
+
+
+def test_a_burst_of_controller_parameters_costs_one_redesign(vehicle):
+    """Thirty CTL_* PARAM_SETs between two control samples (QGC loading a file, a flood): one
+    redesign with the last values, one STATUSTEXT naming what changed."""
+    said = []
+    vehicle.notify = lambda severity, text: said.append(text)
+    s = vehicle.store
+    before = vehicle.redesigns
+    for k in range(30):
+        assert s.set("CTL_POLE_SLOW", 6.0 + 0.01 * k) is None
+        assert s.set("CTL_ADAPT_G0", 0.5 + 0.001 * k) is None
+    run(vehicle, 0.05)
+    assert vehicle.redesigns == before + 1
+    assert vehicle.fc.design.poles_rad_s[0] == pytest.approx(6.29)
+    assert [t for t in said if "redesigned" in t] == [
+        "fhybrid controller redesigned (CTL_ADAPT_G0, CTL_POLE_SLOW)"
+    ]
+
+
+def test_arming_right_after_a_change_flies_the_new_design(vehicle):
+    """A PARAM_SET and an arm command in the same input poll: the arm redesigns first."""
+    assert vehicle.store.set("CTL_TYPE", 2) is None  # no control sample in between
+    before = vehicle.redesigns
+    assert vehicle.arm(force=True).code == ResultCode.ACCEPTED
+    assert vehicle.controller_name == "rst" and vehicle.redesigns == before + 1
+    run(vehicle, 0.05)
+    assert vehicle.redesigns == before + 1  # nothing left pending
 
 
 def test_sim_parameters_act_on_the_running_simulation(vehicle):
