@@ -42,9 +42,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
-import simulator  # noqa: F401 - first: keys numba's kernel cache by source (simulator/jitcache.py)
+from trirotor_jit import cached_njit
 
 # state vector layout (named, not magic numbers)
 QW, QX, QY, QZ = 0, 1, 2, 3
@@ -80,7 +79,7 @@ TAU_BIAS_REST_S = 1.0  # at rest the body does not turn: the gyro reads its bias
 GPS_TIMEOUT_S = 1.0
 
 
-@njit(cache=True, fastmath=False)
+@cached_njit(fastmath=False)
 def _rot(q):
     w, x, y, z = q[0], q[1], q[2], q[3]
     return np.array(
@@ -92,7 +91,7 @@ def _rot(q):
     )
 
 
-@njit(cache=True, fastmath=False)
+@cached_njit(fastmath=False)
 def _euler_into(s):
     w, x, y, z = s[QW], s[QX], s[QY], s[QZ]
     s[EU] = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
@@ -101,7 +100,7 @@ def _euler_into(s):
     s[EU + 2] = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-@njit(cache=True, fastmath=False)
+@cached_njit(fastmath=False)
 def _align(accel, mag, decl):
     # tilt from gravity: f = R^T (0, 0, -g) at rest
     ax, ay, az = accel[0], accel[1], accel[2]
@@ -125,7 +124,7 @@ def _align(accel, mag, decl):
     )
 
 
-@njit(cache=True, fastmath=False)
+@cached_njit(fastmath=False)
 def estimator_step(
     state, gyro, accel, mag, baro_alt_m, gps_pos, gps_vel, gps_ok, dt, g, decl, gains, at_rest
 ):

@@ -6,14 +6,10 @@ Public names (docs/ARCHITECTURE.md):
 Batch form: simulator.batch.BatchSimulation.
 """
 
-from simulator import jitcache
-
-jitcache.configure()  # before any kernel is defined: see simulator/jitcache.py
-
-from simulator.params import ParamsError, SimParams, load_params  # noqa: E402
-from simulator.sensors import SensorSample  # noqa: E402
-from simulator.simulation import Simulation, SimulationDiverged, Truth  # noqa: E402
-from simulator.trim import Trim, hover_trim  # noqa: E402
+from simulator.params import ParamsError, SimParams, load_params
+from simulator.sensors import SensorSample
+from simulator.simulation import Simulation, SimulationDiverged, Truth
+from simulator.trim import Trim, hover_trim
 
 __all__ = [
     "ParamsError",

@@ -46,7 +46,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from simulator.layout import (
     NX,
@@ -126,6 +125,7 @@ from simulator.layout import (
     Y_VBATT,
     Y_VM0,
 )
+from trirotor_jit import cached_njit
 
 SIN60 = math.sin(math.pi / 3.0)
 TWO_PI = 2.0 * math.pi
@@ -144,14 +144,14 @@ OVERDRAW_FRACTION = 0.02
 OCV_UNIFORM_V = np.interp(np.linspace(0.0, 1.0, _OCV_N + 1), OCV_SOC, OCV_CELL_V)
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def state_of_charge(x, p):
     """Remaining charge fraction 0..1 from the charge drawn so far."""
     s = 1.0 - x[X_BQ] / p[P_CAP_C]
     return min(max(s, 0.0), 1.0)
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def terminal_voltage(x, p):
     """Battery terminal voltage [V]: OCV(SoC) - polarisation - R0 * last current.
 
@@ -171,7 +171,7 @@ def terminal_voltage(x, p):
     return max(v, 0.0)
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def esc_voltage(p, w_ref, w, eff, v_batt):
     """ESC output voltage [V] for a commanded rotor speed w_ref [rad/s] at speed w [rad/s].
 
@@ -186,7 +186,7 @@ def esc_voltage(p, w_ref, w, eff, v_batt):
     return min(max(v, 0.0), v_batt)
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def _rotation(x, rm):
     """Rotation matrix body -> NED from the (normalised) quaternion in x, into rm (3x3)."""
     w = x[X_QW]
@@ -204,7 +204,7 @@ def _rotation(x, rm):
     rm[2, 2] = 1.0 - 2.0 * (a * a + b * b)
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def body_force(x, u, p, fb):
     """Rotor thrust force on the frame, body FRD [N], into fb (3); returns nothing."""
     kf = p[P_KF]
@@ -221,7 +221,7 @@ def body_force(x, u, p, fb):
     fb[2] = -(t1 + t2 + t3 * ca)
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def _sincos_near(a, a0, s0, c0):
     """(sin a, cos a) from the known (s0, c0) = (sin a0, cos a0): angle addition with a
     Taylor series of the small increment (error < 1e-13 for |a - a0| < 0.05 rad, the most the
@@ -235,7 +235,7 @@ def _sincos_near(a, a0, s0, c0):
     return s0 * cd + c0 * sd, c0 * cd - s0 * sd
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def rhs(x, u, p, vm, v_batt, i_fixed, fast, dx, a0=0.0, s0=0.0, c0=1.0):
     """Time derivative of the state x, into dx.
 
@@ -385,13 +385,13 @@ def rhs(x, u, p, vm, v_batt, i_fixed, fast, dx, a0=0.0, s0=0.0, c0=1.0):
     dx[X_GROUND] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def rhs_ref(x, u, p, vm, v_batt, i_fixed, dx, a0, s0, c0):
     """rhs in reference mode (ESC and currents live)."""
     rhs(x, u, p, vm, v_batt, i_fixed, False, dx, a0, s0, c0)
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def _ground_contact(x, u, p, rm):
     """Enforce the ground plane (down = 0) after a substep; update the contact flag.
 
@@ -437,7 +437,7 @@ def _ground_contact(x, u, p, rm):
             x[X_VD] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def step_constants(p, dt, c):
     """Per-(params, dt) constants of substep, into c (3): exp(-R dt/L), the exact mean-current
     factor (1 - exp(-R dt/L)) / (R dt/L), and the battery RC decay exp(-dt/(R1 C1))."""
@@ -447,7 +447,7 @@ def step_constants(p, dt, c):
     c[2] = math.exp(-dt / (p[P_BR1] * p[P_BC1]))
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def substep(x, u, p, dt, c, k1, k2, k3, k4, xt, vm, ifix, rm):
     """Advance x in place by one physics step dt [s]. c: step_constants(p, dt); k1..k4, xt
     (NX), vm, ifix (3), rm (3x3) are scratch arrays."""
@@ -555,7 +555,7 @@ def substep(x, u, p, dt, c, k1, k2, k3, k4, xt, vm, ifix, rm):
         x[X_GROUND] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def all_finite(x):
     """True if no entry of the 1-D array x is NaN or infinite."""
     for v in x:
@@ -564,7 +564,7 @@ def all_finite(x):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def advance(x, u, p, dt, n):
     """Advance one vehicle's state x in place by n physics steps of dt [s]; returns whether
     the resulting state is finite."""
@@ -583,7 +583,7 @@ def advance(x, u, p, dt, n):
     return all_finite(x)
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def advance_batch(xs, us, ps, dt, n):
     """Advance N vehicles in place: xs (N, NX), us (N, NU), ps (N, NP); n steps of dt [s].
 
@@ -607,7 +607,7 @@ def advance_batch(xs, us, ps, dt, n):
             substep(x, u, p, dt, c, k1, k2, k3, k4, xt, vm, ifix, rm)
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def outputs(x, u, p, y):
     """Derived quantities for Truth and the sensors, into y (NY)."""
     rm = np.empty((3, 3))
@@ -661,7 +661,7 @@ def outputs(x, u, p, y):
     y[Y_EUL0 + 2] = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def derivative(x, u, p, dx):
     """The reference-mode time derivative of x at its current value (for tests and trim
     checks): ESC evaluated from x, currents from the state."""

@@ -9,11 +9,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from simulator import kernel
 from simulator import layout as L
 from simulator.params import SensorParams
+from trirotor_jit import cached_njit
 
 # ISA troposphere: p = P0 (1 - L h / T0)^(g M / (R L))
 _P0_PA = 101325.0
@@ -56,7 +56,7 @@ NOISE_BLOCK = 64
 numbers 64 draws of 16 would: the readings do not change, the per-sample draw cost does."""
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def sense_kernel(x, u, p, y, need_outputs, mag_ned, bias, std, noise, noise_on, v):
     """One sample of the 16 sensor channels into ``v`` from the kernel state ``x``, inputs
     ``u`` and params ``p`` (layout.X_*, U_*, P_*). ``y`` holds the kernel outputs; they are

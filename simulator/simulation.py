@@ -12,7 +12,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from simulator import kernel
 from simulator import layout as L
@@ -21,9 +20,10 @@ from simulator.frames import quat_from_euler, rotation_matrix
 from simulator.params import SimParams, pack
 from simulator.sensors import SensorModel, SensorSample, sense_kernel
 from simulator.trim import hover_trim
+from trirotor_jit import cached_njit
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def _step_kernel(x, u, p, dt, n, w0, w1, w2, alpha, wind, backup):  # pragma: no cover
     """Hold the commands and the wind in ``u``, advance ``x`` by ``n`` steps of ``dt`` [s];
     if the state became non-finite, restore it from ``backup`` and return False. One compiled
@@ -49,7 +49,7 @@ T_POS, T_VEL, T_VB, T_Q, T_EUL, T_OM, T_W, T_I, T_VM, T_THR, T_FSB, T_WIND, T_RO
 T_N = 43
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def _truth_kernel(x, u, p, y, need_outputs, erpm_per_rad_s, t):  # pragma: no cover
     """The Truth arrays into ``t`` (T_*), refreshing the outputs ``y`` first if asked.
     Same values as slicing (and, for the eRPM, multiplying) the state and outputs."""

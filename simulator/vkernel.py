@@ -29,7 +29,6 @@ import math
 
 import numba
 import numpy as np
-from numba import njit
 
 from simulator import kernel as K
 from simulator.layout import (
@@ -98,6 +97,7 @@ from simulator.layout import (
     X_VN,
     X_W0,
 )
+from trirotor_jit import cached_njit
 
 EXACT = not bool(getattr(numba.config, "USING_SVML", False))
 """True when vectorised code calls the same libm as scalar code (no SVML): batch == single."""
@@ -141,7 +141,7 @@ def new_blocks(n: int) -> np.ndarray:
     return np.zeros(((n + W - 1) // W, ROWS * W))
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def _stage(b, nl):
     """One Runge-Kutta stage for lanes 0..nl-1: kernel.rhs (fast mode) of the state in rows
     R_XT into rows R_KS, with kernel._sincos_near's series for the tail angle. A lane whose
@@ -274,7 +274,7 @@ def _stage(b, nl):
         b[k + X_GROUND * W] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def _runge_kutta(b, nl, dt):
     """Kutta's third-order method over the three stages, as kernel.substep (fast mode).
 
@@ -302,7 +302,7 @@ def _runge_kutta(b, nl, dt):
         b[xs + i] += dt / 6.0 * (b[k1 + i] + 4.0 * b[k2 + i] + b[ks + i])
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def _prologue(b, nl):
     """Save the state (a redone lane starts from it); battery voltage, ESC voltages, exact
     currents and the tail angle's sine and cosine (kernel.substep before Runge-Kutta)."""
@@ -354,7 +354,7 @@ def _prologue(b, nl):
         b[R_REDO * W + v] = 1.0 if b[p0 + P_MODE * W] >= 0.5 else 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def _epilogue(b, nl, dt):
     """Currents, battery, unit quaternion, stuck tail (kernel.substep after Runge-Kutta)."""
     for v in range(nl):
@@ -388,7 +388,7 @@ def _epilogue(b, nl, dt):
         b[X_GROUND * W + v] = b[X_GROUND * W + v] if b[X_PD * W + v] >= 0.0 else 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def _scalar_rest(b, nl, dt, x, u, p, c, k1, k2, k3, k4, xt, vm, ifix, rm):
     """Per lane, scalar: redo flagged lanes with kernel.substep from the saved state; else
     wrap the rotor angles and apply kernel._ground_contact at or below the ground plane."""
@@ -421,7 +421,7 @@ def _scalar_rest(b, nl, dt, x, u, p, c, k1, k2, k3, k4, xt, vm, ifix, rm):
                 b[(R_X + j) * W + v] = x[j]
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def _substep_block(b, nl, dt, x, u, p, c, k1, k2, k3, k4, xt, vm, ifix, rm):
     """One physics substep for lanes 0..nl-1 of block b; x..rm: scratch for the scalar path."""
     _prologue(b, nl)
@@ -430,7 +430,7 @@ def _substep_block(b, nl, dt, x, u, p, c, k1, k2, k3, k4, xt, vm, ifix, rm):
     _scalar_rest(b, nl, dt, x, u, p, c, k1, k2, k3, k4, xt, vm, ifix, rm)
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def prepare(blocks, dt):
     """Step constants of every lane for physics step dt [s] (kernel.step_constants)."""
     p = np.empty(NP)
@@ -445,7 +445,7 @@ def prepare(blocks, dt):
                 b[(R_C + j) * W + v] = c[j]
 
 
-@njit(cache=True, error_model="numpy")
+@cached_njit(error_model="numpy")
 def advance_blocks(blocks, dt, n):
     """Advance every lane of every block by n physics steps of dt [s], in place.
 

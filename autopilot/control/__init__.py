@@ -11,8 +11,6 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-import simulator  # noqa: F401 - first: it keys numba's kernel cache by source (simulator/jitcache.py)
-
 _WHERE = {
     "Allocation": "allocation",
     "Geometry": "allocation",

@@ -34,8 +34,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
+
+from trirotor_jit import cached_njit
 
 SPIN = (-1.0, 1.0, 1.0)
 """d_i: -1 = clockwise seen from above (CONTROL_SPEC §1)."""
@@ -107,7 +108,7 @@ class Allocation:
     """(Col, Lat, Lon, Ped) actually produced by the commands (model of CONTROL_SPEC §1)."""
 
 
-@numba.njit(cache=True)
+@cached_njit
 def _band(col_lo, col_hi, lat, lon, l, b, fmax):  # pragma: no cover - compiled
     """Collective band [lo, hi] that keeps F1, F2, F3c in [0, fmax] for moments (lat, lon)."""
     lo = col_lo
@@ -124,14 +125,14 @@ def _band(col_lo, col_hi, lat, lon, l, b, fmax):  # pragma: no cover - compiled
     return lo, hi
 
 
-@numba.njit(cache=True)
+@cached_njit
 def _tail_side(c, lat, lon, ped, l, b, kq):  # pragma: no cover - compiled
     """F3s solving the yaw and pitch equations together (the tilted tail's reaction torque
     ``-d3 km w3^2 sin(alpha)`` couples them): see the module docstring."""
     return (kq * (-lat / b + D3 * c / 3.0 - D3 * lon / (1.5 * l)) - ped) / (l + kq * kq / (1.5 * l))
 
 
-@numba.njit(cache=True)
+@cached_njit
 def allocate_kernel(col, lat, lon, ped, g, alpha_now, lag_frac, out):  # pragma: no cover
     """Allocation into ``out = (w1, w2, w3, alpha, sat, Col, Lat, Lon, Ped delivered)``.
 

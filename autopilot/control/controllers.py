@@ -16,7 +16,7 @@ from typing import Protocol
 import numpy as np
 
 from autopilot.control import kernels as K
-from autopilot.control.design import CHANNELS, ControlDesign
+from autopilot.control.design import CHANNELS, ControlDesign, channel_vector
 from autopilot.control.fuzzy import FuzzySurface, load_surface
 from autopilot.control.pid import PIDController
 from autopilot.control.polynomials import zoh_axis_model
@@ -41,15 +41,6 @@ class Controller(Protocol):
     def internals(self) -> dict[str, float]: ...
 
 
-def _vec4(v, what: str) -> np.ndarray:
-    a = np.asarray(v, dtype=float)
-    if a.shape != (4,):
-        raise ValueError(f"{what} must have 4 entries (phi, theta, psi, h), got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{what} must be finite, got {a.tolist()}")
-    return a
-
-
 class _ChannelBank(abc.ABC):
     """What both controllers share: one state row per channel, reset from rest."""
 
@@ -59,8 +50,8 @@ class _ChannelBank(abc.ABC):
     def reset(self, y0, uc0=None) -> None:
         """Start every channel from rest at ``y0`` (histories held at y = y0, u = 0,
         uc = uc0, default 0)."""
-        y0 = _vec4(y0, "y0")
-        uc0 = np.zeros(4) if uc0 is None else _vec4(uc0, "uc0")
+        y0 = channel_vector(y0, "y0")
+        uc0 = np.zeros(4) if uc0 is None else channel_vector(uc0, "uc0")
         for c in range(len(CHANNELS)):
             self.reset_channel(c, float(y0[c]), float(uc0[c]))
 

@@ -324,3 +324,13 @@ class ControlDesign:
 def _finite_positive(name: str, v: float) -> None:
     if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
         raise DesignError(f"{name} must be a finite number > 0, got {v!r}")
+
+
+def channel_vector(v, what: str) -> np.ndarray:
+    """``v`` as the four channels (phi, theta, psi, h), finite; ValueError otherwise."""
+    a = np.asarray(v, dtype=float)
+    if a.shape != (4,):
+        raise ValueError(f"{what} must have 4 entries (phi, theta, psi, h), got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{what} must be finite, got {a.tolist()}")
+    return a

@@ -23,7 +23,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from autopilot.control import kernels as K
@@ -31,6 +30,7 @@ from autopilot.control.allocation import SPIN, Geometry, allocate_kernel
 from autopilot.control.controllers import make_controller
 from autopilot.control.design import ControlDesign
 from autopilot.control.pid import pid_step
+from trirotor_jit import cached_njit
 
 MIN_TILT_COS = 0.5
 """Tilt compensation 1/(cos phi cos theta) is capped at 2 (60 deg of combined tilt)."""
@@ -71,7 +71,7 @@ R_SAT = 8
 R_N = 9
 
 
-@numba.njit(cache=True)
+@cached_njit
 def _finish_sample(u, fp, fs, g, y, tq, out, res, p, q, r, bypass, thrust_cmd):  # pragma: no cover
     """Everything after the controller: tilt-compensated collective, decoupling feedforward,
     allocation, the tail-gyroscopic correction and its second allocation, the servo model.
@@ -143,7 +143,7 @@ def _finish_sample(u, fp, fs, g, y, tq, out, res, p, q, r, bypass, thrust_cmd): 
     res[R_SAT] = out[4]
 
 
-@numba.njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _stage_inputs(w, y0, y1, y2, y3, uc0, uc1, uc2, uc3):  # pragma: no cover - compiled
     """Write the measurement and reference into the work array; returns their views."""
     y = w[W_Y : W_Y + 4]
@@ -159,7 +159,7 @@ def _stage_inputs(w, y0, y1, y2, y3, uc0, uc1, uc2, uc3):  # pragma: no cover - 
     return y, uc
 
 
-@numba.njit(cache=True)
+@cached_njit
 def _sample_fhybrid(
     cp,
     x,
@@ -198,7 +198,7 @@ def _sample_fhybrid(
     return True
 
 
-@numba.njit(cache=True)
+@cached_njit
 def _sample_arst(
     cp,
     x,
@@ -231,7 +231,7 @@ def _sample_arst(
     return True
 
 
-@numba.njit(cache=True)
+@cached_njit
 def _sample_pid(
     cp,
     x,
@@ -273,7 +273,7 @@ def _sample_pid(
     return True
 
 
-@numba.njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _finish_work(u, w, res, p, q, r, bypass, thrust_cmd):  # pragma: no cover - compiled
     _finish_sample(
         u, w[W_FP : W_FP + FP_N], w[W_FS : W_FS + FS_N], w[W_G : W_G + 5], w[W_Y : W_Y + 4],

@@ -24,8 +24,9 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-import numba
 import numpy as np
+
+from trirotor_jit import cache_root, cached_njit
 
 LEVELS_IN = ("BN", "SN", "ZR", "SP", "BP")
 """Input labels, rows (error) and columns (de/dt) of Tables 2-4, in the paper's order."""
@@ -174,7 +175,7 @@ class FuzzySurface:
         return float(out[0]), float(out[1]), float(out[2])
 
 
-@numba.njit(cache=True)
+@cached_njit
 def lookup_gains(gains, e0, e_step, d0, d_step, e_deg, de_deg_s, out):  # pragma: no cover
     """Bilinear lookup of the three gains into ``out[0:3]``; inputs clipped to the grid."""
     ne = gains.shape[1]
@@ -233,9 +234,8 @@ def surface_key(grid: tuple[int, int] = DEFAULT_GRID) -> str:
 
 
 def cache_dir() -> Path:
-    """``$TRIROTOR_CACHE_DIR`` if set, else ``~/.cache/trirotor-sitl``."""
-    env = os.environ.get("TRIROTOR_CACHE_DIR")
-    return Path(env) if env else Path.home() / ".cache" / "trirotor-sitl"
+    """``$TRIROTOR_CACHE_DIR`` if set, else ``~/.cache/trirotor-sitl`` (beside the kernels)."""
+    return cache_root()
 
 
 def _grid_axes(grid: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:

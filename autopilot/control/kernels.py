@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from autopilot.control.fuzzy import lookup_gains
 from autopilot.control.polynomials import schur_stable
+from trirotor_jit import cached_njit
 
 # ---- F-Hybrid constants (per channel row) ----
 # The RST may carry the fixed factor Hr = q - 1 (integral action); then deg R = deg S = deg T
@@ -74,12 +74,12 @@ G_NOMINAL = (2.0 / 3.0, 0.5, 0.5)
 """Supervisor output at e = de = 0 (interpretation A): the rates are scaled by G/G_NOMINAL."""
 
 
-@numba.njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _wrap_pi(a):  # pragma: no cover - compiled
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-@numba.njit(cache=True)
+@cached_njit
 def _fh_shift(cp, x, c, delta):  # pragma: no cover - compiled
     """Move channel c's origin by ``delta``: every level state drops by delta (the sensitivity
     filters driven by y or uc by delta times their DC gain, as if the new origin had always
@@ -102,7 +102,7 @@ def _fh_shift(cp, x, c, delta):  # pragma: no cover - compiled
             x[c, FX_SIG + NSIG * (3 + n + j) + i] += delta * a01 / d1
 
 
-@numba.njit(cache=True)
+@cached_njit
 def _closed_loop(a1, a2, a3, b0, b1, b2, rt, sv, n, poly):  # pragma: no cover - compiled
     """``A R + B S`` (monic, deg n + 3) into ``poly`` for R = rt (monic, deg n), S = sv."""
     av = (1.0, a1, a2, a3)
@@ -114,7 +114,7 @@ def _closed_loop(a1, a2, a3, b0, b1, b2, rt, sv, n, poly):  # pragma: no cover -
             poly[i + j] += av[i] * rt[j] + bv[i] * sv[j]
 
 
-@numba.njit(cache=True)
+@cached_njit
 def fhybrid_step(
     cp, x, y, uc, gains, e0, e_step, d0, d_step, ts, alpha_n, radius, fuzzy_on, g0, u_out
 ):  # pragma: no cover - compiled
@@ -357,7 +357,7 @@ def fhybrid_step(
     return True
 
 
-@numba.njit(cache=True)
+@cached_njit
 def _rst_polys(th, n, integ, a01, a02, rt, sv, tv):  # pragma: no cover - compiled
     """R = Hr R' (monic, deg n), S (deg n) and T = (t0 q + t1) A0 (deg n) from theta."""
     r0 = th[0]
@@ -409,7 +409,7 @@ AX_ORG = 62
 AX_NX = 63
 
 
-@numba.njit(cache=True)
+@cached_njit
 def _resolve_rst(a1, a2, a3, b0, b1, b2, cp_row, rs):  # pragma: no cover - compiled
     """Diophantine A R + B S = A0 Am by the 5x5 Sylvester system; returns cond_1 (inf if
     refused). ``rs`` is only overwritten on success."""
@@ -469,7 +469,7 @@ def _resolve_rst(a1, a2, a3, b0, b1, b2, cp_row, rs):  # pragma: no cover - comp
     return cond
 
 
-@numba.njit(cache=True)
+@cached_njit
 def arst_step(
     cp, x, y, uc, lam, dead_zone, trace_max, structured, adapt, u_out
 ):  # pragma: no cover

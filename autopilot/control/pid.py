@@ -28,10 +28,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
-from autopilot.control.design import CHANNELS, ControlDesign
+from autopilot.control.design import CHANNELS, ControlDesign, channel_vector
+from trirotor_jit import cached_njit
 
 # constants per channel row
 PC_KINV = 0  # 1/K: inertia [kg m^2] or mass [kg]
@@ -76,12 +76,12 @@ def pid_gains(design: ControlDesign, td_s: float | None = None) -> PIDGains:
     return PIDGains(angle_p=k1 / k2, rate_p=k2, rate_i=k2 * p / 4.0, rate_d=k2 * td_s)
 
 
-@numba.njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _wrap(a):  # pragma: no cover - compiled
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-@numba.njit(cache=True)
+@cached_njit
 def pid_step(cp, x, y, rates, have_rates, uc, ts, u_out):  # pragma: no cover - compiled
     """One sample of the cascaded PID for every channel. ``rates``: dy/dt (Euler rates [rad/s],
     climb [m/s]) if ``have_rates``, else estimated by backward differences. Returns False (and
@@ -180,10 +180,8 @@ class PIDController:
 
     def reset(self, y0, uc0=None) -> None:
         """Start every channel at ``y0`` with the integrators empty."""
-        from autopilot.control.controllers import _vec4
-
-        y0 = _vec4(y0, "y0")
-        uc0 = y0.copy() if uc0 is None else _vec4(uc0, "uc0")
+        y0 = channel_vector(y0, "y0")
+        uc0 = y0.copy() if uc0 is None else channel_vector(uc0, "uc0")
         for c in range(len(CHANNELS)):
             self.reset_channel(c, float(y0[c]), float(uc0[c]))
 

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from trirotor_jit import cached_njit
 
 COND_LIMIT = 1e8
 """A Sylvester matrix worse conditioned than this is rejected (CONTROL_SPEC §2)."""
@@ -170,7 +171,7 @@ def closed_loop_poles(A: np.ndarray, B: np.ndarray, R: np.ndarray, S: np.ndarray
     return np.roots(np.polyadd(np.polymul(A, R), np.polymul(B, S)))
 
 
-@numba.njit(cache=True)
+@cached_njit
 def schur_stable(c, radius):  # pragma: no cover - compiled
     """True if every root of ``c`` (highest power first) has modulus < ``radius``.
 
