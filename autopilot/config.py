@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from autopilot.geo import DEFAULT_HOME, Home
-from autopilot.mavlink.link import LinkSpec, parse_serial, parse_udp
+from autopilot.link_spec import LinkSpec, parse_serial, parse_udp
 
 DEFAULT_OUTS = ("udp:127.0.0.1:14550", "udp:127.0.0.1:14540")
 PRESETS = ("paper", "realistic")

@@ -24,7 +24,7 @@ from gcs_tui.mav import (
 from gcs_tui.modes import PX4_SELECTABLE, encode_mode
 
 if TYPE_CHECKING:
-    from gcs_tui.link import MavClient
+    from gcs_tui.transport import Transport
 
 HOME_POSITION_ID = mavlink2.MAVLINK_MSG_ID_HOME_POSITION
 AVAILABLE_MODES_ID = mavlink2.MAVLINK_MSG_ID_AVAILABLE_MODES
@@ -34,9 +34,9 @@ MAV_DO_REPOSITION_FLAGS_CHANGE_MODE = 1
 
 
 class CommandClient:
-    """Commands of one :class:`~gcs_tui.link.MavClient`."""
+    """Commands of one :class:`~gcs_tui.transport.Transport`."""
 
-    def __init__(self, link: MavClient) -> None:
+    def __init__(self, link: Transport) -> None:
         self.link = link
 
     # ---------------------------------------------------------------------------- the core

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 from gcs_tui.errors import NoAnswerError, TransactionError
 
 if TYPE_CHECKING:
-    from gcs_tui.link import MavClient
+    from gcs_tui.transport import Transport
 
 _HEADER = struct.Struct("<HBBBBBBI")  # seq, session, opcode, size, req_opcode, burst, pad, offset
 DATA_MAX = 251 - _HEADER.size
@@ -40,7 +40,7 @@ def uri_path(uri: str) -> str:
 
 
 class FtpClient:
-    def __init__(self, link: MavClient) -> None:
+    def __init__(self, link: Transport) -> None:
         self.link = link
         self._seq = 0
 

@@ -15,13 +15,13 @@ from gcs_tui.mav import MAV_MISSION_ACCEPTED, MAV_MISSION_TYPE_MISSION, mission_
 from gcs_tui.missions import MissionItem
 
 if TYPE_CHECKING:
-    from gcs_tui.link import MavClient
+    from gcs_tui.transport import Transport
 
 PLAN_NAMES = {0: "mission", 1: "geofence", 2: "rally points"}
 
 
 class MissionClient:
-    def __init__(self, link: MavClient) -> None:
+    def __init__(self, link: Transport) -> None:
         self.link = link
         self._lock = threading.Lock()  # one plan transaction at a time
 

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 from gcs_tui.errors import NoVehicleError, TransactionError
 
 if TYPE_CHECKING:
-    from gcs_tui.link import MavClient
+    from gcs_tui.transport import Transport
 
 OFFBOARD_RATE_HZ = 20.0  # as MAVSDK's offboard plugin streams
 
@@ -41,7 +41,7 @@ class OffboardStreamer:
     vehicle never keeps receiving stale setpoints from a ground station it cannot hear.
     """
 
-    def __init__(self, client: MavClient, rate_hz: float = OFFBOARD_RATE_HZ) -> None:
+    def __init__(self, client: Transport, rate_hz: float = OFFBOARD_RATE_HZ) -> None:
         self.client = client
         self.period_s = 1.0 / rate_hz
         self._lock = threading.Lock()

@@ -16,7 +16,7 @@ from gcs_tui.mav import MAV_PARAM_TYPE_REAL32
 from gcs_tui.params import same_value
 
 if TYPE_CHECKING:
-    from gcs_tui.link import MavClient
+    from gcs_tui.transport import Transport
 
 REASON_WAIT_S = 0.3  # after a refused echo, how long the explaining STATUSTEXT may still come
 
@@ -33,7 +33,7 @@ class ParamSetResult:
 
 
 class ParamClient:
-    def __init__(self, link: MavClient) -> None:
+    def __init__(self, link: Transport) -> None:
         self.link = link
 
     def request_list(self) -> None:

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 from gcs_tui.errors import NoVehicleError
 
 if TYPE_CHECKING:
-    from gcs_tui.link import MavClient
+    from gcs_tui.transport import Transport
 
 STICK_RATE_HZ = 25.0  # inside the 20-50 Hz QGC and MAVSDK use for joysticks
 SPRING_S = 0.6  # a held key auto-repeats faster than this (first repeat ~0.5 s in most terminals)
@@ -47,7 +47,7 @@ class Sticks:
 class StickStreamer:
     """Streams MANUAL_CONTROL from its own thread while running."""
 
-    def __init__(self, client: MavClient, rate_hz: float = STICK_RATE_HZ) -> None:
+    def __init__(self, client: Transport, rate_hz: float = STICK_RATE_HZ) -> None:
         self.client = client
         self.period_s = 1.0 / rate_hz
         self._lock = threading.Lock()

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-PACKAGES = ("autopilot", "simulator", "gcs_tui", "research", "trirotor_sitl")
+PACKAGES = ("autopilot", "simulator", "gcs_tui", "research", "trirotor_sitl", "trirotor_jit")
 
 #: The one module of the flight controller that may import the simulator at run time: the SITL
 #: bridge between plant and flight controller.
@@ -22,30 +22,9 @@ SIM_BRIDGE = "autopilot.sim_io"
 #: name autopilot.mavlink (the core below it never does).
 COMPOSITION_ROOT = "autopilot.runtime"
 
-#: Back-edges that exist today and are named here until they are gone (issue 9; each owner
-#: knows): any edge not listed fails. Remove an entry when its edge is removed.
-KNOWN_BACK_EDGES = {
-    # numba-cache side effect: `import simulator` keys the kernel cache (cached_njit pending)
-    ("autopilot.control", "simulator"),
-    ("autopilot.estimator", "simulator"),
-    # link specs (udp:/serial:) are parsed where the links are opened
-    ("autopilot.config", "autopilot.mavlink.link"),
-    # cycles: PID registers itself with the controller factory; gcs_tui's client split
-    ("autopilot.control.pid", "autopilot.control.controllers"),
-    # gcs_tui's clients name the link they run on for their type hints (gcs engineer)
-    *(
-        (f"gcs_tui.{m}", "gcs_tui.link")
-        for m in (
-            "command_client",
-            "mission_client",
-            "param_client",
-            "ftp_client",
-            "offboard",
-            "sticks",
-            "context",
-        )
-    ),
-}
+#: Back-edges tolerated while they were being removed (issue 9). Empty: every rule holds
+#: outright; a new back-edge fails the test that names it.
+KNOWN_BACK_EDGES: set[tuple[str, str]] = set()
 
 
 @dataclass(frozen=True)
@@ -193,6 +172,19 @@ def test_the_simulator_knows_no_flight_controller():
         and any(_in(e.imported, p) for p in ("autopilot", "research"))
     ]
     assert not bad, _report(bad, "simulator imports nothing from autopilot or research")
+
+
+def test_the_kernel_cache_helper_is_neutral_ground():
+    """simulator/ and autopilot/ both import trirotor_jit (cached_njit); it imports neither."""
+    bad = [
+        e
+        for e in EDGES
+        if _in(e.importer, "trirotor_jit")
+        and any(_in(e.imported, p) for p in PACKAGES if p != "trirotor_jit")
+    ]
+    assert not bad, _report(bad, "trirotor_jit imports nothing of the product packages")
+    users = {e.importer.split(".")[0] for e in EDGES if _in(e.imported, "trirotor_jit")}
+    assert {"autopilot", "simulator"} <= users
 
 
 def _cycle(pkg: str) -> list[Edge] | None:

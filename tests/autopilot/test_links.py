@@ -6,15 +6,9 @@ import time
 
 import pytest
 
+from autopilot.link_spec import parse_serial, parse_udp
 from autopilot.mavlink.codec import Decoder, Encoder, M
-from autopilot.mavlink.link import (
-    LinkError,
-    SerialLink,
-    UdpListenLink,
-    UdpOutLink,
-    parse_serial,
-    parse_udp,
-)
+from autopilot.mavlink.link import LinkError, SerialLink, UdpListenLink, UdpOutLink
 from autopilot.mavlink.router import Router
 
 
