@@ -84,7 +84,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     a("--seed", type=int, metavar="N", help="random seed for noise and turbulence (default 0)")
     a("--sim-params", metavar="FILE.toml", help="simulator parameter file (see simulator docs)")
-    a("--quiet", action="store_true", default=None, help="no console log")
+    a(
+        "--quiet",
+        action="store_true",
+        default=None,
+        help="console: warnings and errors only (events still go out as STATUSTEXT)",
+    )
     a(
         "--peer-timeout",
         type=float,

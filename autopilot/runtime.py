@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import gc
+import logging
 import os
 import sys
 import time
@@ -42,6 +43,20 @@ from autopilot.parameters import ParamsError, ParamStore
 REALTIME_PRIORITY = 20  # SCHED_FIFO, below the kernel's own threaded IRQs (50)
 PREARM_PERIOD_S = 1.0
 SEVERITY_NAMES = ("EMERG", "ALERT", "CRIT", "ERROR", "WARN", "NOTICE", "INFO", "DEBUG")
+LOG_LEVELS = (
+    *(logging.CRITICAL,) * 3,
+    logging.ERROR,
+    logging.WARNING,
+    logging.INFO,
+    logging.INFO,
+    logging.DEBUG,
+)
+"""The console's logging level of each Severity (syslog order, EMERG .. DEBUG)."""
+
+console = logging.getLogger("autopilot")
+"""The emulator's console: events, warnings, the start line and the run summary. The command
+line (:func:`main_loop`) shows it on stdout, ``--quiet`` only from WARNING up; a program that
+builds a :class:`Runtime` itself configures ``logging`` as it likes."""
 
 
 class StartupError(RuntimeError):
@@ -49,9 +64,8 @@ class StartupError(RuntimeError):
 
 
 class Runtime:
-    def __init__(self, cfg: Config, log=None) -> None:
+    def __init__(self, cfg: Config) -> None:
         self.cfg = cfg
-        self.log = log or (lambda text: None if cfg.quiet else print(text, flush=True))
         self.links = []
         self.tlog = None
         self.router: Router | None = None
@@ -83,7 +97,7 @@ class Runtime:
         if cfg.params_path is not None:
             try:
                 for w in self.store.load(cfg.params_path):
-                    self.log(f"warning: {w}")
+                    console.warning("warning: %s", w)
             except ParamsError as exc:
                 raise StartupError(str(exc)) from None
         for spec in cfg.links():
@@ -114,7 +128,7 @@ class Runtime:
             key = None if cfg.signing_key is None else load_key(cfg.signing_key)
             # always built: SETUP_SIGNING over a serial link can set a key later
             self.signing = setup_signing(
-                self.router, key, self._clock_us, cfg.signing_key, log=self.log
+                self.router, key, self._clock_us, cfg.signing_key, log=console.error
             )
         except SigningError as exc:
             raise StartupError(str(exc)) from None
@@ -159,7 +173,7 @@ class Runtime:
         )
         self.bridge.attach(self.vehicle)
         if self.vehicle.fc is None:
-            self.log(f"warning: controller unavailable: {self.vehicle.design_error}")
+            console.warning("warning: controller unavailable: %s", self.vehicle.design_error)
         # The simulator and FlightControl load their compiled kernels when built; the
         # estimator's loads at its first update (~10 ms from numba's cache). Do that on a
         # copy now, so that the first tick is on time and a --speedup max run's figure is
@@ -178,7 +192,7 @@ class Runtime:
 
         r = self.router
         self.commands = CommandService(r)
-        self.params = ParamService(r, self.store, on_error=self.log)
+        self.params = ParamService(r, self.store, on_error=console.error)
         self.offboard = OffboardService(r, self.vehicle)
         self.housekeeping = HousekeepingService(r, lambda: int(self.vehicle.time_s * 1e9))
         self.telemetry = TelemetryService(
@@ -189,7 +203,7 @@ class Runtime:
             load=lambda: self.scheduler.load(),
             # only unpaced runs are capped: at --speedup X rates scale with X as in PX4 SITL
             wall=(lambda: self.scheduler.wall()) if self.cfg.speedup is None else None,
-            on_error=self.log,  # a failing stream is reported in the console log, as params are
+            on_error=console.error,  # a failing stream goes to the console, as params do
         )
         install_vehicle_commands(self.commands, self.vehicle)
         # Parameter metadata (COMPONENT_METADATA + MAVLink FTP, as PX4 / QGC): before
@@ -243,19 +257,29 @@ class Runtime:
         self._prearm_last: tuple[str, ...] = ()
 
     # -- events --------------------------------------------------------------------------------
+    def log(self, text: str) -> None:
+        """One line on the console, for the services the runtime hands it to: at ERROR or
+        WARNING when it says so (``error: ...``, ``warning: ...``), else INFO."""
+        level = (
+            logging.ERROR
+            if text.startswith("error")
+            else logging.WARNING
+            if text.startswith("warning")
+            else logging.INFO
+        )
+        console.log(level, "%s", text)
+
     def notify(self, severity: Severity, text: str) -> None:
         """Tell every client (STATUSTEXT) and the console."""
         t = self.vehicle.time_s if hasattr(self, "vehicle") else 0.0
-        self.log(f"[{t:9.3f}] {SEVERITY_NAMES[severity]:6s} {text}")
+        console.log(LOG_LEVELS[severity], "[%9.3f] %-6s %s", t, SEVERITY_NAMES[severity], text)
         if self.router is not None:
             self.router.statustext(MAV_SEVERITY[severity], text)
         if getattr(self, "px4", None) is not None:
             self.px4.statustext(MAV_SEVERITY[severity], text)
 
     def _handler_error(self, text: str) -> None:
-        import traceback
-
-        self.log(f"error: {text}\n{traceback.format_exc()}")
+        console.exception("error: %s", text)
 
     def _prearm_announce(self, t_s: float) -> None:
         why = tuple(self.vehicle.prearm_failures()) if not self.vehicle.armed else ()
@@ -286,13 +310,13 @@ class Runtime:
         """SCHED_FIFO for a paced loop: it sleeps most of each tick, so it cannot hog a core;
         never for ``--speedup max``, which would."""
         if self.cfg.speedup is None:
-            self.log("warning: --realtime ignored with --speedup max (it would starve the machine)")
+            console.warning("warning: --realtime ignored with --speedup max (it would hog a core)")
             return
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(REALTIME_PRIORITY))
-            self.log(f"real-time priority: SCHED_FIFO {REALTIME_PRIORITY}")
+            console.info("real-time priority: SCHED_FIFO %d", REALTIME_PRIORITY)
         except (AttributeError, PermissionError, OSError) as exc:
-            self.log(f"warning: no real-time priority ({exc}); ticks may be late under load")
+            console.warning("warning: no real-time priority (%s); ticks may be late", exc)
 
     def run(self) -> None:
         cfg = self.cfg
@@ -304,13 +328,14 @@ class Runtime:
         gc.collect()
         gc.freeze()
         speed = "max" if cfg.speedup is None else f"{cfg.speedup:g}x"
-        self.log(
+        console.info(
             f"trirotor-sitl sysid {cfg.effective_sysid}, {self.vehicle.controller_name} at "
             f"{1 / self.vehicle.ts_s:g} Hz, physics {1 / self.sim.physics_dt_s:g} Hz, "
             f"speed {speed}; links: " + ", ".join(lk.name for lk in self.links)
         )
         self.scheduler.run(until_s=cfg.duration_s)
-        self.log(self.summary())
+        if console.isEnabledFor(logging.INFO):
+            console.info(self.summary())
 
     def summary(self) -> str:
         """One line of run statistics: simulated vs wall time, tick lateness, link counters."""
@@ -352,10 +377,23 @@ class Runtime:
         self.links = []
 
 
+def configure_console(quiet: bool) -> None:
+    """The command line's console: :data:`console` on stdout, one line per record, from INFO
+    (``--quiet``: from WARNING)."""
+    handler = logging.StreamHandler(sys.stdout)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    for old in list(console.handlers):
+        console.removeHandler(old)
+    console.addHandler(handler)
+    console.setLevel(logging.WARNING if quiet else logging.INFO)
+    console.propagate = False
+
+
 def main_loop(cfg: Config) -> int:
     """Build, run until stopped, close. Returns the process exit code."""
     import signal
 
+    configure_console(cfg.quiet)
     try:
         rt = Runtime(cfg)
     except StartupError as exc:

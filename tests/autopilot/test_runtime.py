@@ -84,3 +84,30 @@ def test_cli_documents_every_flag_and_rejects_bad_ones(capsys):
         assert flag in text
     assert main(["--speedup", "warp", "--out", "udp:127.0.0.1:9"]) == 2
     assert "speedup" in capsys.readouterr().err
+
+
+def test_the_console_is_logging_and_quiet_is_a_level(capsys):
+    """The runtime's console output goes through ``logging``; --quiet keeps WARNING and up."""
+    import logging
+
+    from autopilot.core import Severity
+    from autopilot.runtime import LOG_LEVELS, configure_console
+    from autopilot.runtime import console as log
+
+    assert LOG_LEVELS[Severity.WARNING] == logging.WARNING
+    assert LOG_LEVELS[Severity.CRITICAL] == logging.CRITICAL
+    assert LOG_LEVELS[Severity.NOTICE] == LOG_LEVELS[Severity.INFO] == logging.INFO
+    try:
+        configure_console(quiet=True)
+        log.info("an info line")
+        log.warning("a warning line")
+        out = capsys.readouterr().out
+        assert "a warning line" in out and "an info line" not in out
+        configure_console(quiet=False)
+        log.info("an info line")
+        assert capsys.readouterr().out == "an info line\n"
+    finally:
+        for h in list(log.handlers):
+            log.removeHandler(h)
+        log.setLevel(logging.NOTSET)
+        log.propagate = True
