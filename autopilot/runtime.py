@@ -232,6 +232,7 @@ class Runtime:
 
         # Mission protocol timeouts and GCS link loss run on the wall clock (the peers do).
         self.navigator = install_missions(self.vehicle, r, self.commands, time.perf_counter)
+        self.vehicle.navigator = self.navigator
         self.store.on_change("CTL_RATE_HZ", self._rate_changed)
         # -- px4 engineer (issue 14): flight logs, log download, IMU, failures, storage ... --
         from autopilot.mavlink.px4_services import install as install_px4

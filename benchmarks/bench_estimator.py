@@ -136,16 +136,15 @@ def goto(noise: bool, dist_m: float = 20.0) -> dict:
     v = f.v
     f.run(1.0)
     assert v.set_mode(FlightMode.AUTO_LOITER).ok and v.arm().ok
-    f.nav.takeoff(v, 10.0)
+    v.nav_command(FlightMode.AUTO_TAKEOFF, lambda s: f.nav.takeoff(s, 10.0))
     for _ in range(400):
         f.run(0.05)
         if v.mode == FlightMode.AUTO_LOITER and -f.sim.truth().position_ned_m[2] > 9.5:
             break
     f.run(3.0)
     lat, lon, _ = HOME.ned_to_geodetic(dist_m, 0.0, 0.0)
-    f.nav.reposition(
-        v, lat_deg=lat, lon_deg=lon, alt_m=math.nan, amsl=True, yaw_rad=math.nan, speed_m_s=math.nan
-    )
+    goto = dict(lat_deg=lat, lon_deg=lon, alt_m=math.nan, amsl=True, yaw_rad=math.nan)
+    v.nav_command(FlightMode.AUTO_LOITER, lambda s: f.nav.reposition(s, **goto, speed_m_s=math.nan))
     t0 = f.k * v.ts_s
     rows = []
 

@@ -129,7 +129,8 @@ class NavCommands:
             and int(base) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
             and requested == hold
         ):
-            self.navigator.hold_here(self.vehicle)
+            v = self.vehicle
+            v.apply_nav(self.navigator.hold_here(v.nav_status()))
             return Result(ACCEPTED)
         if self._set_mode is None:
             return Result(DENIED, text="DO_SET_MODE not available")
@@ -147,7 +148,8 @@ class NavCommands:
             alt = cmd.p(7) - v.home.alt_amsl_m if amsl else cmd.p(7)
             if not 1.0 <= alt <= 1000.0:
                 return Result(DENIED, text=f"takeoff refused: altitude {alt:.1f} m above home")
-        return _result(self.navigator.takeoff(v, alt))
+        nav = self.navigator
+        return _result(v.nav_command(FlightMode.AUTO_TAKEOFF, lambda s: nav.takeoff(s, alt)))
 
     def land(self, cmd: Command, peer: Any) -> Result:
         return _result(self.vehicle.set_mode(FlightMode.AUTO_LAND))
@@ -180,17 +182,16 @@ class NavCommands:
         for i in (1, 4):
             if math.isinf(cmd.p(i)):
                 return Result(DENIED, text=f"reposition refused: param{i} is infinite")
-        return _result(
-            self.navigator.reposition(
-                v,
-                lat_deg=lat,
-                lon_deg=lon,
-                alt_m=alt,
-                amsl=amsl,
-                yaw_rad=cmd.p(4),  # radians, as PX4 reads it (and MAVSDK sends it)
-                speed_m_s=cmd.p(1),
-            )
+        target = dict(
+            lat_deg=lat,
+            lon_deg=lon,
+            alt_m=alt,
+            amsl=amsl,
+            yaw_rad=cmd.p(4),  # radians, as PX4 reads it (and MAVSDK sends it)
+            speed_m_s=cmd.p(1),
         )
+        nav = self.navigator
+        return _result(v.nav_command(FlightMode.AUTO_LOITER, lambda s: nav.reposition(s, **target)))
 
     def change_speed(self, cmd: Command, peer: Any) -> Result:
         speed = cmd.p(2)
@@ -230,10 +231,13 @@ class NavCommands:
         return Result(FAILED, text="DO_PAUSE_CONTINUE param1 must be 0 or 1")
 
 
-def install(vehicle: Any, router: Any, commands: Any, clock: Callable[[], float]) -> Any:
-    """Give ``vehicle`` its navigator and hook missions, navigation commands, standard modes and
+def install(
+    vehicle: Any, router: Any, commands: Any, clock: Callable[[], float]
+) -> VehicleNavigator:
+    """Build the vehicle's navigator and hook missions, navigation commands, standard modes and
     the GCS link watch into the router. ``clock()``: the wall clock in seconds (protocol
-    timeouts and GCS link loss). Returns the :class:`VehicleNavigator`."""
+    timeouts and GCS link loss). Returns the :class:`VehicleNavigator`; the composition root
+    gives it to the vehicle (``vehicle.navigator``), this edge never writes the vehicle's."""
     store = MissionStore()
     protocol = MissionProtocol(store, router.sysid, router.compid, statustext=vehicle.notify)
     service = MissionService(router, protocol, clock)
@@ -241,7 +245,6 @@ def install(vehicle: Any, router: Any, commands: Any, clock: Callable[[], float]
     navigator = VehicleNavigator(
         store, vehicle.store, vehicle.home, vehicle.notify, watch.link_clock
     )
-    vehicle.navigator = navigator
     NavCommands(vehicle, navigator, protocol).register(commands)
     modes = StandardModesService(router, commands, lambda: vehicle.mode, vehicle.set_mode)
     router.services.extend([service, modes, watch])

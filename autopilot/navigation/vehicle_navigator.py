@@ -3,8 +3,10 @@
 :class:`VehicleNavigator` implements the seam ``autopilot.navigation.seam.NavigatorSeam``
 (``handles``, ``can_enter``, ``enter``, ``setpoint``, ``tick``). The vehicle calls ``setpoint``
 every control sample (guidance runs at the control rate, 100 Hz by default) and ``tick`` at its
-slow rate
-(20 Hz: the navigator's mission logic, mode requests and the failsafe monitor).
+slow rate (20 Hz: the navigator's mission logic, mode requests and the failsafe monitor). It
+reads a frozen :class:`~autopilot.navigation.seam.VehicleStatus` and answers with a
+:class:`~autopilot.navigation.seam.NavOutput` (the LANDING state, mode requests, failsafes),
+which the vehicle applies: it never writes the vehicle.
 
 No MAVLink here: the commands that drive it (takeoff, land, goto, mission start) are mapped in
 ``autopilot/mavlink/nav_commands.py``.
@@ -14,19 +16,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
 
 from autopilot.control import Setpoint
-from autopilot.control.guidance import Guidance, GuidanceLimits, GuidanceTarget, NavState
+from autopilot.control.guidance import Guidance, GuidanceLimits, GuidanceTarget
 from autopilot.core import FlightMode, LandedState
 from autopilot.failsafe import FailsafeInputs, FailsafeMonitor
 from autopilot.geo import Home
 from autopilot.navigation.mission_items import MissionStore
 from autopilot.navigation.navigator import NAV_MODES, Navigator, NavParams, Sticks
 from autopilot.navigation.params import register_params
+from autopilot.navigation.seam import NOTHING, ModeRequest, NavOutput, VehicleStatus
 from autopilot.parameters import ParamStore
 
-ON_GROUND, IN_AIR, LANDING = LandedState.ON_GROUND, LandedState.IN_AIR, LandedState.LANDING
+ON_GROUND = LandedState.ON_GROUND
 _PARAM_PREFIXES = ("MPC_", "NAV_", "RTL_", "MIS_")
 
 
@@ -41,11 +43,6 @@ def guidance_limits(get: Callable[[str], float]) -> GuidanceLimits:
         tilt_max_rad=math.radians(get("MPC_TILTMAX_AIR")),
         yaw_rate_max_rad_s=math.radians(get("MPC_YAWRAUTO_MAX")),
     )
-
-
-def nav_state(vehicle: Any) -> NavState:
-    e = vehicle.est
-    return NavState(tuple(e.position_ned_m), tuple(e.velocity_ned_m_s), tuple(e.euler_rad))
 
 
 class VehicleNavigator:
@@ -84,31 +81,31 @@ class VehicleNavigator:
     def handles(self, mode: FlightMode) -> bool:
         return mode in NAV_MODES
 
-    def can_enter(self, mode: FlightMode, vehicle: Any) -> str | None:
+    def can_enter(self, mode: FlightMode, status: VehicleStatus) -> str | None:
         """Why ``mode`` cannot be entered now, or None."""
         if not self.handles(mode):
             return "not a navigator mode"
-        if mode != FlightMode.AUTO_LAND and not vehicle.est.position_valid:
+        if mode != FlightMode.AUTO_LAND and not status.position_valid:
             return "no position estimate (GPS)"
         if mode == FlightMode.AUTO_MISSION and not self.mission.items:
             return "no mission uploaded"
         return None
 
-    def enter(self, mode: FlightMode, vehicle: Any) -> None:
-        state = nav_state(vehicle)
-        landed = vehicle.landed_state == ON_GROUND
-        self.nav.activate(mode, state, landed)
+    def enter(self, mode: FlightMode, status: VehicleStatus) -> NavOutput:
+        self.nav.activate(mode, status.state, status.landed_state == ON_GROUND)
         self._guidance_fresh = True
-        self._step_nav(vehicle)
+        return self._step_nav(status)
 
-    def setpoint(self, vehicle: Any) -> Setpoint:
-        state = nav_state(vehicle)
+    def setpoint(self, status: VehicleStatus) -> Setpoint:
+        state = status.state
         if self.nav.mode == FlightMode.POSCTL:
-            m = vehicle.manual
-            fresh = m is not None and vehicle.time_s - m.time_s <= self.params["COM_MANCTL_LOSS"]
+            m = status.sticks
+            fresh = (
+                m is not None
+                and status.time_s - status.sticks_time_s <= self.params["COM_MANCTL_LOSS"]
+            )
             # Stale or no sticks: centred (hold position and altitude), as PX4 does.
-            sticks = Sticks(m.pitch, m.roll, m.throttle, m.yaw) if fresh else Sticks()
-            self.nav.set_sticks(sticks)
+            self.nav.set_sticks(m if fresh and m is not None else Sticks())
         target = self._target
         if target is None:
             # On the ground, waiting (for a takeoff, or the auto-disarm): motors at zero thrust.
@@ -117,83 +114,74 @@ class VehicleNavigator:
         if self._guidance_fresh:
             self.guidance.reset(state)
             self._guidance_fresh = False
-        return self.guidance.step(state, target, vehicle.ts_s)
+        return self.guidance.step(state, target, status.ts_s)
 
-    def tick(self, vehicle: Any) -> None:
-        if self.handles(vehicle.mode):
-            if self.nav.mode != vehicle.mode:
-                self.nav.activate(
-                    vehicle.mode, nav_state(vehicle), vehicle.landed_state == ON_GROUND
-                )
-            self._step_nav(vehicle)
+    def tick(self, status: VehicleStatus) -> NavOutput:
+        out = NOTHING
+        if self.handles(status.mode):
+            if self.nav.mode != status.mode:
+                self.nav.activate(status.mode, status.state, status.landed_state == ON_GROUND)
+            out = self._step_nav(status)
         elif self.nav.mode is not None:
             self.nav.deactivate()
             self._target = None
-        self._failsafes(vehicle)
+        failsafes = self._failsafes(status)
+        if failsafes:
+            out = NavOutput(out.landing, out.requests + failsafes)
+        return out
 
     # ------------------------------------------------------------------------------ commands
-    def takeoff(self, vehicle: Any, alt_m: float | None) -> Any:
-        """NAV_TAKEOFF: enter AUTO.TAKEOFF and climb to ``alt_m`` above home (None = param)."""
-        res = vehicle.set_mode(FlightMode.AUTO_TAKEOFF)
-        if res.ok:
-            self.nav.takeoff(alt_m, nav_state(vehicle))
-            self._step_nav(vehicle)
-        return res
+    # Each is called once the vehicle is in the command's mode (AUTO.TAKEOFF, AUTO.LOITER):
+    # the command handler asks the vehicle for the mode, then gives the navigator its target.
+    def takeoff(self, status: VehicleStatus, alt_m: float | None) -> NavOutput:
+        """NAV_TAKEOFF in AUTO.TAKEOFF: climb to ``alt_m`` above home (None = param)."""
+        self.nav.takeoff(alt_m, status.state)
+        return self._step_nav(status)
 
-    def reposition(self, vehicle: Any, **kw: Any) -> Any:
+    def reposition(self, status: VehicleStatus, **kw: float | bool) -> NavOutput:
         """DO_REPOSITION in geodetic form (see ``Navigator.reposition_global``), in AUTO.LOITER."""
-        res = vehicle.set_mode(FlightMode.AUTO_LOITER)
-        if res.ok:
-            self.nav.reposition_global(**kw)
-            self._step_nav(vehicle)
-        return res
+        self.nav.reposition_global(**kw)  # type: ignore[arg-type]
+        return self._step_nav(status)
 
-    def hold_here(self, vehicle: Any) -> None:
+    def hold_here(self, status: VehicleStatus) -> NavOutput:
         """Stop where the vehicle can and hold there (a new AUTO.LOITER, e.g. ending a goto)."""
-        self.nav.activate(
-            FlightMode.AUTO_LOITER, nav_state(vehicle), vehicle.landed_state == ON_GROUND
-        )
-        self._step_nav(vehicle)
+        self.nav.activate(FlightMode.AUTO_LOITER, status.state, status.landed_state == ON_GROUND)
+        return self._step_nav(status)
 
     # ------------------------------------------------------------------------------ internals
-    def _step_nav(self, vehicle: Any) -> None:
-        state = nav_state(vehicle)
-        landed = vehicle.landed_state == ON_GROUND
-        out = self.nav.step(state, landed, vehicle.armed, vehicle.time_s)
+    def _step_nav(self, status: VehicleStatus) -> NavOutput:
+        landed = status.landed_state == ON_GROUND
+        out = self.nav.step(status.state, landed, status.armed, status.time_s)
         if (self._target is None) != (out.target is None):
             self._guidance_fresh = True
         self._target = out.target
         # EXTENDED_SYS_STATE: the vehicle's land detector knows ON_GROUND/TAKEOFF/IN_AIR; the
         # navigator adds LANDING while it is descending to land.
-        if out.phase == "landing" and vehicle.landed_state == IN_AIR:
-            vehicle.landed_state = LANDING
-        elif out.phase != "landing" and vehicle.landed_state == LANDING:
-            vehicle.landed_state = IN_AIR
-        if out.mode_request is not None and out.mode_request != vehicle.mode:
-            vehicle.set_mode(out.mode_request)
+        requests = () if out.mode_request is None else (ModeRequest(out.mode_request),)
+        return NavOutput(out.phase == "landing", requests)
 
-    def _failsafes(self, vehicle: Any) -> None:
+    def _failsafes(self, status: VehicleStatus) -> tuple[ModeRequest, ...]:
         if self.link_clock is not None:
             link_now, gcs_last = self.link_clock()
         else:
             link_now, gcs_last = 0.0, -math.inf
         events = self.failsafes.check(
             FailsafeInputs(
-                now_s=vehicle.time_s,
-                armed=vehicle.armed,
-                in_air=vehicle.landed_state != ON_GROUND,
+                now_s=status.time_s,
+                armed=status.armed,
+                in_air=status.landed_state != ON_GROUND,
                 link_now_s=link_now,
                 gcs_last_heard_s=gcs_last,
-                battery_remaining=vehicle.battery.remaining,
-                rotor_speed_rad_s=vehicle.esc_rad_s,
-                rotor_cmd_rad_s=tuple(vehicle.w_ref),
+                battery_remaining=status.battery_remaining,
+                rotor_speed_rad_s=status.rotor_speed_rad_s,
+                rotor_cmd_rad_s=status.rotor_cmd_rad_s,
             )
         )
-        for ev in events:
-            self.notify(ev.severity, ev.text)
-            if ev.mode is None:
-                continue
-            if ev.mode != vehicle.mode and not vehicle.set_mode(ev.mode).ok:
-                vehicle.set_mode(FlightMode.AUTO_LAND)  # e.g. RTL without a position: land here
-            # Reported until disarm or until the user picks a mode (set_mode clears it).
-            vehicle.failsafe = ev.kind
+        # the vehicle tells the user and switches, in this order (fallback e.g. RTL without a
+        # position: land here)
+        return tuple(
+            ModeRequest(notice=(ev.severity, ev.text))
+            if ev.mode is None
+            else ModeRequest(ev.mode, FlightMode.AUTO_LAND, ev.kind, (ev.severity, ev.text))
+            for ev in events
+        )

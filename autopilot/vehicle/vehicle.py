@@ -9,9 +9,11 @@ Modes flown here: MANUAL / STABILIZED / ALTCTL / OFFBOARD (their setpoints:
 ``autopilot/vehicle/setpoints.py``). AUTO modes and POSCTL belong to the navigator: the vehicle
 owns ``self.navigator`` (None until the runtime sets it) and delegates to it through
 ``autopilot.navigation.seam.NavigatorSeam``; without one those modes are refused with
-UNSUPPORTED. The land detector, the loss-of-control monitor and the prearm checks are pure
-(``land_detector.py``, ``loss_of_control.py``, ``prearm.py``); this class holds the state
-machine around them.
+UNSUPPORTED. The navigator reads a frozen ``VehicleStatus`` (:meth:`Vehicle.nav_status`) and
+answers with a ``NavOutput`` that :meth:`Vehicle.apply_nav` applies: mode, landed state and
+failsafe have one owner, this class. The land detector, the loss-of-control monitor and the
+prearm checks are pure (``land_detector.py``, ``loss_of_control.py``, ``prearm.py``); this
+class holds the state machine around them.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from autopilot.control import (
     Measurement,
     Setpoint,
 )
+from autopilot.control.guidance import NavState
 from autopilot.core import (
     UNSUPPORTED_MODES,
     FlightMode,
@@ -42,7 +45,8 @@ from autopilot.core import (
 )
 from autopilot.estimator import Estimate, Estimator
 from autopilot.geo import Home
-from autopilot.navigation.seam import NavigatorSeam
+from autopilot.navigation.navigator import Sticks
+from autopilot.navigation.seam import NavigatorSeam, NavOutput, VehicleStatus
 from autopilot.parameters import ParamStore
 from autopilot.vehicle.land_detector import LandDetector, LandInputs
 from autopilot.vehicle.loss_of_control import LossOfControlMonitor, Reach
@@ -285,7 +289,7 @@ class Vehicle:
                 self.store.values, self.offboard, est, self.setpoint, self.ts_s
             )
         if self.navigator is not None and self.navigator.handles(mode):
-            return self.navigator.setpoint(self)
+            return self.navigator.setpoint(self.nav_status())
         return self.pilot.manual(
             self.store.values,
             self.manual,
@@ -342,7 +346,7 @@ class Vehicle:
             if o is None or t_s - o.time_s > s["COM_OF_LOSS_T"]:
                 self._offboard_lost()
         if self.navigator is not None:
-            self.navigator.tick(self)
+            self.apply_nav(self.navigator.tick(self.nav_status()))
 
     def _offboard_lost(self) -> None:
         act = int(self.store["COM_OBL_ACT"])
@@ -350,7 +354,7 @@ class Vehicle:
         if target.is_auto and (
             self.navigator is None
             or not self.navigator.handles(target)
-            or self.navigator.can_enter(target, self) is not None
+            or self.navigator.can_enter(target, self.nav_status()) is not None
         ):
             target = FlightMode.ALTCTL
         self.failsafe = "offboard"
@@ -448,7 +452,7 @@ class Vehicle:
         if mode.is_auto or mode == FlightMode.POSCTL:
             if nav is None or not nav.handles(mode):
                 return Outcome(ResultCode.UNSUPPORTED, f"{mode.label} not available (no navigator)")
-            why = nav.can_enter(mode, self)
+            why = nav.can_enter(mode, self.nav_status())
             if why:
                 return Outcome(ResultCode.DENIED, f"{mode.label} refused: {why}")
         if mode == FlightMode.OFFBOARD:
@@ -463,8 +467,57 @@ class Vehicle:
         self.mode = mode
         self.pilot.reset()
         if self.navigator is not None and self.navigator.handles(mode):
-            self.navigator.enter(mode, self)
+            self.apply_nav(self.navigator.enter(mode, self.nav_status()))
         self.notify(Severity.INFO, f"mode {mode.label}")
+
+    # -- the navigator's seam ------------------------------------------------------------------
+    def nav_status(self) -> VehicleStatus:
+        """What the navigator may know of the vehicle now (a frozen copy)."""
+        e = self.est
+        m = self.manual
+        return VehicleStatus(
+            self.time_s,
+            self.ts_s,
+            self.mode,
+            self.armed,
+            self.landed_state,
+            e.position_valid,
+            NavState(tuple(e.position_ned_m), tuple(e.velocity_ned_m_s), tuple(e.euler_rad)),
+            None if m is None else Sticks(m.pitch, m.roll, m.throttle, m.yaw),
+            0.0 if m is None else m.time_s,
+            self.battery.remaining,
+            self.esc_rad_s,
+            tuple(self.w_ref),
+        )
+
+    def nav_command(
+        self, mode: FlightMode, command: Callable[[VehicleStatus], NavOutput]
+    ) -> Outcome:
+        """Enter ``mode``, then give the navigator a command there (``command(status)``: e.g.
+        its ``takeoff`` in AUTO.TAKEOFF, ``reposition`` in AUTO.LOITER) and apply its answer."""
+        res = self.set_mode(mode)
+        if res.ok:
+            self.apply_nav(command(self.nav_status()))
+        return res
+
+    def apply_nav(self, out: NavOutput) -> None:
+        """Do what the navigator asked, in its order: LANDING while it descends to land (the
+        land detector knows ON_GROUND / TAKEOFF / IN_AIR), then its mode requests (a refused
+        one falls back; a failsafe's name is reported until disarm or a mode the user picks)."""
+        if out.landing is not None:
+            if out.landing and self.landed_state == LandedState.IN_AIR:
+                self.landed_state = LandedState.LANDING
+            elif not out.landing and self.landed_state == LandedState.LANDING:
+                self.landed_state = LandedState.IN_AIR
+        for r in out.requests:
+            if r.notice is not None:
+                self.notify(*r.notice)
+            if r.mode is None:
+                continue
+            if r.mode != self.mode and not self.set_mode(r.mode).ok and r.fallback is not None:
+                self.set_mode(r.fallback)
+            if r.failsafe is not None:
+                self.failsafe = r.failsafe
 
     def _offboard_refusal(self) -> str:
         """Why OFFBOARD cannot be entered now ('' = it can): PX4's rule, a recent stream of

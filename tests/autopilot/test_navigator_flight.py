@@ -118,7 +118,7 @@ def test_mission_in_full_physics_visits_every_waypoint_and_lands_home():
 def test_lost_motor_is_reported_and_ends_on_the_ground_disarmed():
     f = Flight()
     assert f.vehicle.set_mode(FlightMode.AUTO_LOITER).ok and f.vehicle.arm().ok
-    f.nav.takeoff(f.vehicle, 15.0)
+    f.vehicle.nav_command(FlightMode.AUTO_TAKEOFF, lambda s: f.nav.takeoff(s, 15.0))
     assert f.run(20, until=lambda f: f.vehicle.mode == FlightMode.AUTO_LOITER)
     f.run(2)
     assert f.store.set("SIM_MOT2_EFF", 0.0) is None
@@ -135,17 +135,12 @@ def test_low_battery_returns_home_and_lands():
         params={"BAT_LOW_THR": 0.5, "BAT_CRIT_THR": 0.02, "RTL_RETURN_ALT": 12.0},
     )
     assert f.vehicle.set_mode(FlightMode.AUTO_LOITER).ok and f.vehicle.arm().ok
-    f.nav.takeoff(f.vehicle, 10.0)
+    f.vehicle.nav_command(FlightMode.AUTO_TAKEOFF, lambda s: f.nav.takeoff(s, 10.0))
     f.run(15, until=lambda f: f.vehicle.mode == FlightMode.AUTO_LOITER)
-    f.nav.reposition(
-        f.vehicle,
-        lat_deg=HOME.ned_to_geodetic(30, 0, 0)[0],
-        lon_deg=HOME.ned_to_geodetic(30, 0, 0)[1],
-        alt_m=math.nan,
-        amsl=True,
-        yaw_rad=math.nan,
-        speed_m_s=math.nan,
-    )
+    lat, lon, _ = HOME.ned_to_geodetic(30, 0, 0)
+    goto = dict(lat_deg=lat, lon_deg=lon, alt_m=math.nan, amsl=True)
+    goto.update(yaw_rad=math.nan, speed_m_s=math.nan)
+    f.vehicle.nav_command(FlightMode.AUTO_LOITER, lambda s: f.nav.reposition(s, **goto))
     assert f.run(200, until=lambda f: f.vehicle.mode == FlightMode.AUTO_RTL)
     assert any(t.startswith("Failsafe: battery low") for t in f.texts)
     assert f.run(120, until=lambda f: not f.vehicle.armed)
@@ -163,7 +158,7 @@ def test_gcs_link_loss_switches_mode(action, mode):
         link_clock=lambda: (clock["now"], clock["heard"]),
     )
     assert f.vehicle.set_mode(FlightMode.AUTO_LOITER).ok and f.vehicle.arm().ok
-    f.nav.takeoff(f.vehicle, 8.0)
+    f.vehicle.nav_command(FlightMode.AUTO_TAKEOFF, lambda s: f.nav.takeoff(s, 8.0))
     f.run(15, until=lambda f: f.vehicle.mode == FlightMode.AUTO_LOITER)
     clock["now"] = clock["heard"] = 100.0
     f.run(1)
@@ -179,7 +174,7 @@ def test_posctl_sticks_fly_heading_relative_and_centre_holds():
 
     f = Flight()
     assert f.vehicle.set_mode(FlightMode.AUTO_LOITER).ok and f.vehicle.arm().ok
-    f.nav.takeoff(f.vehicle, 8.0)
+    f.vehicle.nav_command(FlightMode.AUTO_TAKEOFF, lambda s: f.nav.takeoff(s, 8.0))
     assert f.run(20, until=lambda f: f.vehicle.mode == FlightMode.AUTO_LOITER)
     assert f.vehicle.set_mode(FlightMode.POSCTL).ok
     yaw = f.sim.truth().euler_rad[2]
@@ -210,7 +205,7 @@ def test_hold_position_in_a_steady_wind():
     # 5 m/s from the west pushes with g/15 * 5 = 3.3 m/s^2; the hold integrator takes it up.
     f = Flight(params={"SIM_WIND_E": 5.0})
     assert f.vehicle.set_mode(FlightMode.AUTO_LOITER).ok and f.vehicle.arm().ok
-    f.nav.takeoff(f.vehicle, 10.0)
+    f.vehicle.nav_command(FlightMode.AUTO_TAKEOFF, lambda s: f.nav.takeoff(s, 10.0))
     assert f.run(20, until=lambda f: f.vehicle.mode == FlightMode.AUTO_LOITER)
     f.run(30)
     last = f.trace[-200:]  # the last 10 s
