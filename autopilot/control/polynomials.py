@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from trirotor_jit import cached_njit
 
 COND_LIMIT = 1e8
 """A Sylvester matrix worse conditioned than this is rejected (CONTROL_SPEC §2)."""
@@ -193,7 +194,7 @@ def spectral_radius(A: np.ndarray, B: np.ndarray, R: np.ndarray, S: np.ndarray) 
     return float(np.max(np.abs(closed_loop_poles(A, B, R, S))))
 
 
-@numba.njit(cache=True)
+@cached_njit
 def schur_stable(c, radius):  # pragma: no cover - compiled
     """True if every root of ``c`` (highest power first) has modulus < ``radius``.
 
