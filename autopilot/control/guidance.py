@@ -55,12 +55,22 @@ class GuidanceLimits:
     z_acc_m_s2: float = 2.0  # vertical acceleration of the shaped altitude reference
     tilt_max_rad: float = math.radians(25.0)  # [MPC_TILTMAX_AIR]
     yaw_rate_max_rad_s: float = math.radians(45.0)  # [MPC_YAWRAUTO_MAX]
+    # Jerk limit of the horizontal reference while it speeds up (0 = off), PX4's MPC_JERK_AUTO
+    # in role (not a parameter here). 1 m/s^3 with xy_vel_d below keeps the square mission
+    # within 3.5 % of its speed (tests/px4/test_guidance_speed.py).
+    xy_jerk_m_s3: float = 1.0
     xy_ref_p: float = 1.0  # 1/s, the reference's approach rate in the last metre(s)
     # Tracking of the reference. With the attitude loop's lag (double pole near 6 rad/s) the
     # error dynamics s^2 + kv s + kp with kp = 1.5 1/s^2, kv = 2.5 1/s are well damped (zeta 1),
     # tuned in the full simulation (F-Hybrid, estimator, drag): see docs/MISSIONS.md.
     xy_pos_p: float = 1.5  # 1/s^2, position error -> acceleration
     xy_vel_p: float = 2.5  # 1/s, velocity error -> acceleration
+    # D on the velocity error (PX4's MPC_XY_VEL_D_ACC in role) (reference minus measured acceleration, the
+    # latter differenced from the velocity estimate and low-passed over xy_acc_tau_s): the
+    # damping the velocity loop lacks against the attitude loop's lag. Without it a speed-up
+    # after a waypoint overshot the speed limit by 0.6 m/s (issue 14).
+    xy_vel_d: float = 1.0  # s
+    xy_acc_tau_s: float = 0.1  # s
     xy_vel_i: float = 0.2  # 1/s^3, integral of the position error while holding (wind)
     # Anti-windup bound of the integral term: 5 m/s^2 (27 deg of tilt) holds position in a
     # 5 m/s wind, whose drag on this airframe is g / 15 * 5 = 3.3 m/s^2.
@@ -81,7 +91,8 @@ class GuidanceLimits:
         for name, v in self.__dict__.items():
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"GuidanceLimits.{name} must be finite and >= 0, got {v!r}")
-        positive = ("xy_acc_m_s2", "z_acc_m_s2", "z_vel_up_m_s", "z_vel_down_m_s", "gravity_m_s2")
+        positive = ("xy_acc_m_s2", "xy_vel_p", "z_acc_m_s2", "z_vel_up_m_s", "z_vel_down_m_s")
+        positive += ("gravity_m_s2",)
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"GuidanceLimits.{name} must be > 0")
@@ -148,6 +159,9 @@ class Guidance:
         self._int = np.zeros(2)
         self._p_ref = np.zeros(2)
         self._v_ref = np.zeros(2)
+        self._a_mag = 0.0
+        self._vel_prev: np.ndarray | None = None
+        self._acc_f = np.zeros(2)
         self._h_ref = 0.0
         self._vz_ref = 0.0
         self._yaw_ref = 0.0
@@ -162,6 +176,9 @@ class Guidance:
         self._int[:] = 0.0
         self._p_ref[:] = state.position_ned_m[:2]
         self._v_ref[:] = state.velocity_ned_m_s[:2]
+        self._a_mag = 0.0
+        self._vel_prev = None
+        self._acc_f[:] = 0.0
         self._h_ref = state.altitude_m
         self._vz_ref = -state.velocity_ned_m_s[2]
         self._yaw_ref = wrap_pi(state.euler_rad[2])
@@ -212,11 +229,22 @@ class Guidance:
                 v_cmd *= lim.xy_vel_max_m_s / n
         dv = v_cmd - self._v_ref
         n = float(np.hypot(*dv))
-        dv_max = lim.xy_acc_m_s2 * dt_s
+        a_max = lim.xy_acc_m_s2
+        if float(np.hypot(*v_cmd)) >= float(np.hypot(*self._v_ref)) and lim.xy_jerk_m_s3 > 0.0:
+            # Speeding up (or turning): the acceleration ramps in and out at most at the jerk
+            # limit, tapering to zero as the velocity reaches the command, so the vehicle, whose
+            # tilt lags the command by the attitude loop's settling, does not sail past the
+            # speed limit when the acceleration stops (the square mission at cruise 5 peaked at
+            # 5.8 m/s with an acceleration step). Braking keeps the full MPC_ACC_HOR, so the
+            # braking law still stops the reference on the target.
+            j = lim.xy_jerk_m_s3
+            a_max = min(a_max, self._a_mag + j * dt_s, math.sqrt(2.0 * j * n))
+        dv_max = a_max * dt_s
         if n > dv_max:
             dv *= dv_max / n
         self._v_ref += dv
         a_ref = dv / dt_s
+        self._a_mag = float(np.hypot(*a_ref))
         p_new = self._p_ref + self._v_ref * dt_s
         if target.north_m is not None:
             goal = np.array([target.north_m, target.east_m], dtype=float)
@@ -230,12 +258,27 @@ class Guidance:
         if n > lim.xy_leash_m:
             p_new = pos + lead * (lim.xy_leash_m / n)
         self._p_ref = p_new
-        # 2. Track it: acceleration feed-forward (the reference's own, plus nominal drag at the
-        #    reference speed), PD on the position and velocity errors, I on the position error.
+        # 2. Track it, cascaded as PX4's position controller: the position error becomes a
+        #    velocity correction on top of the reference velocity, and that velocity setpoint
+        #    is limited to the speed (MPC_XY_CRUISE / DO_CHANGE_SPEED for a position target,
+        #    MPC_XY_VEL_MAX for a velocity one), so catching up a lagging reference never asks
+        #    for more than the limit (it asked up to 1.2x it: issue 14). Then acceleration
+        #    feed-forward (the reference's own, plus nominal drag at the reference speed), P on
+        #    the velocity error, I on the position error. Unlimited, this is the same law as
+        #    PD on (e_p, e_v): kv (v_ref + kp / kv e_p - v) = kp e_p + kv e_v.
         e_p = self._p_ref - pos
-        e_v = self._v_ref - vel
+        v_sp = self._v_ref + (lim.xy_pos_p / lim.xy_vel_p) * e_p
+        v_lim = speed if target.north_m is not None else lim.xy_vel_max_m_s
+        n = float(np.hypot(*v_sp))
+        if n > v_lim:
+            v_sp *= v_lim / n
+        if self._vel_prev is not None:
+            k = dt_s / (lim.xy_acc_tau_s + dt_s)
+            self._acc_f += k * ((vel - self._vel_prev) / dt_s - self._acc_f)
+        self._vel_prev = vel
         acc = a_ref + lim.drag_ff_1_s * self._v_ref
-        acc = acc + lim.xy_pos_p * e_p + lim.xy_vel_p * e_v + self._int
+        acc = acc + lim.xy_vel_p * (v_sp - vel) + lim.xy_vel_d * (a_ref - self._acc_f)
+        acc = acc + self._int
         acc_max = lim.gravity_m_s2 * math.tan(lim.tilt_max_rad)
         n = float(np.hypot(*acc))
         if n > acc_max:
