@@ -65,8 +65,9 @@ class GuidanceLimits:
     # tuned in the full simulation (F-Hybrid, estimator, drag): see docs/MISSIONS.md.
     xy_pos_p: float = 1.5  # 1/s^2, position error -> acceleration
     xy_vel_p: float = 2.5  # 1/s, velocity error -> acceleration
-    # D on the velocity error (PX4's MPC_XY_VEL_D_ACC in role) (reference minus measured acceleration, the
-    # latter differenced from the velocity estimate and low-passed over xy_acc_tau_s): the
+    # D on the velocity error (PX4's MPC_XY_VEL_D_ACC in role): reference minus measured
+    # acceleration, the latter differenced from the velocity estimate and low-passed over
+    # xy_acc_tau_s; the
     # damping the velocity loop lacks against the attitude loop's lag. Without it a speed-up
     # after a waypoint overshot the speed limit by 0.6 m/s (issue 14).
     xy_vel_d: float = 1.0  # s
