@@ -139,6 +139,21 @@ class MissionProtocol:
         # ``geo.accept(type, items) -> (result, seq, text)``, ``geo.store(type, items)``
         self.geo = geo
 
+    def forget(self, peer: Peer) -> None:
+        """Drop everything kept for ``peer`` (the router expired it after its silence): an
+        upload it left half done, its last transaction's answer, its download snapshot and
+        its ids. A peer that comes back starts a new transaction, as after a timeout."""
+        self._uploads.pop(peer, None)
+        self._completed.pop(peer, None)
+        self._downloads.pop(peer, None)
+        self._peer_src.pop(peer, None)
+
+    def peers_kept(self) -> int:
+        """How many peers the protocol holds any state for (bounded by the router's peers)."""
+        return len(
+            set(self._uploads) | set(self._completed) | set(self._downloads) | set(self._peer_src)
+        )
+
     # ----------------------------------------------------------------------------- inbound
     def handle(self, msg: Any, peer: Peer, now_s: float) -> list[Outgoing] | None:
         """Process one decoded message; ``None`` if it is not a mission message for us."""

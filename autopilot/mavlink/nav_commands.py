@@ -46,6 +46,8 @@ class MissionService:
         self.router = router
         self.protocol = protocol
         self.clock = clock
+        if hasattr(router, "on_peer_expired"):
+            router.on_peer_expired.append(protocol.forget)
 
     def handle(self, msg: Any, peer: Any) -> bool:
         out = self.protocol.handle(msg, peer, self.clock())

@@ -347,3 +347,44 @@ def test_refusal_ack_is_repeated_when_the_client_repeats_the_refused_item():
     assert only(h.send(bad), "MISSION_ACK").type == mi.MISSION_UNSUPPORTED
     assert only(h.send(bad), "MISSION_ACK").type == mi.MISSION_UNSUPPORTED
     assert h.send(item_int(0)) == []  # anything else from the dead upload: dropped
+
+
+def test_an_expired_peer_leaves_no_state_behind():
+    """Per-peer tables are dropped when the router expires the peer: 40 peers that each
+    downloaded the mission, half-uploaded one or finished one and went silent hold nothing."""
+    h = Harness()
+    for i in range(40):
+        peer = f"P{i}"
+        if i % 3 == 0:
+            h.send(mavlink.MAVLink_mission_request_list_message(1, 1, 0), peer)
+        elif i % 3 == 1:
+            h.send(count(3), peer)  # upload left half done
+        else:
+            h.upload([item_int(0)], peer)
+    assert h.proto.peers_kept() == 40
+    for i in range(40):
+        h.proto.forget(f"P{i}")
+    assert h.proto.peers_kept() == 0
+    # a peer that comes back starts afresh
+    out = h.upload([item_int(0), item_int(1)], "P1")
+    assert only(out, "MISSION_ACK").type == mi.MISSION_ACCEPTED
+
+
+def test_the_mission_service_forgets_peers_the_router_expires():
+    from autopilot.mavlink.nav_commands import MissionService
+
+    class Router:
+        def __init__(self):
+            self.on_peer_expired = []
+
+        def send(self, msg, peer=None):
+            """Outgoing frames are not looked at here."""
+
+    r = Router()
+    h = Harness()
+    MissionService(r, h.proto, lambda: h.t)
+    h.send(count(3), "A")
+    assert h.proto.peers_kept() == 1
+    for fn in r.on_peer_expired:
+        fn("A")
+    assert h.proto.peers_kept() == 0

@@ -59,6 +59,19 @@ async def wait_for(fn, pred, timeout_s: float, what: str, every_s: float = 0.05)
     raise AssertionError(f"timed out waiting for {what}; last value {last!r}")
 
 
+async def wait_sim_seconds(telem, seconds: float, timeout_s: float = 60.0) -> None:
+    """Wait until ``seconds`` of the vehicle's simulated time have passed, read from the
+    ATTITUDE timestamps MAVSDK passes on (a loaded machine runs the emulator slower than its
+    speed-up; a wall-clock sleep would then check too early)."""
+    t0 = (await telem.attitude_euler()).timestamp_us
+    await wait_for(
+        telem.attitude_euler,
+        lambda a: a.timestamp_us >= t0 + seconds * 1e6,
+        timeout_s,
+        f"{seconds} s of simulated time",
+    )
+
+
 async def arm_and_take_off(system, alt_m: float):
     from mavsdk.asyncio.plugins.action import ActionAsync
     from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
@@ -186,9 +199,9 @@ async def test_mavsdk_goto_location_hold_and_land_while_flying(sitl_factory):
             "half way",
         )
         await action.hold()
-        await asyncio.sleep(2.5)  # 10 simulated seconds to brake and settle
+        await wait_sim_seconds(telem, 10.0)  # to brake and settle
         p1 = await telem.position()
-        await asyncio.sleep(1.0)
+        await wait_sim_seconds(telem, 4.0)
         p2 = await telem.position()
         n1, e1 = local(p1.latitude_deg, p1.longitude_deg)
         n2, e2 = local(p2.latitude_deg, p2.longitude_deg)

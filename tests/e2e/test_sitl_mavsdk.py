@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-from .conftest import gcs_connection
+from .conftest import gcs_connection, wait_sim_time
 
 pytestmark = [pytest.mark.e2e, pytest.mark.asyncio]
 HOME = (47.3980, 8.5460, 500.0)
@@ -104,7 +104,7 @@ async def test_mavsdk_health_telemetry_arm_and_offboard_roll(sitl_factory):
         await wait_for(telem.position, lambda p: p.relative_altitude_m > 3.0, 30, "3 m")
         hover = 0.5 / math.cos(math.radians(10))  # MPC_THR_HOVER tilted
         await offboard.set_attitude(Attitude(10.0, 0.0, 0.0, hover))
-        await asyncio.sleep(2.0)  # 4 s of simulated time to settle
+        await asyncio.to_thread(wait_sim_time, conn, 4.0)  # 4 simulated s to settle
         conn.recv_match(type="ATTITUDE", blocking=True, timeout=2)
         while conn.recv_match(blocking=False) is not None:
             continue  # start from fresh samples

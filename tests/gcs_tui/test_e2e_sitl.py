@@ -271,7 +271,12 @@ def test_the_emulators_tlog_replays(sitl_factory, tmp_path):  # noqa: F811
 
     logdir = tmp_path / "logs"
     sitl = sitl_factory("--log", str(logdir))
-    time.sleep(3.0)  # let it record a few seconds
+    deadline = time.monotonic() + 60  # a few seconds of every stream, however loaded the machine
+    while time.monotonic() < deadline:
+        sizes = [p.stat().st_size for p in logdir.glob("*.tlog") if "-link" not in p.name]
+        if sizes and sizes[0] > 40_000:
+            break
+        time.sleep(0.1)
     sitl.stop()
     # one tlog per link; the first link's (the GCS port) has the plain name
     (log,) = [p for p in logdir.glob("*.tlog") if "-link" not in p.name]
