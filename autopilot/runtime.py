@@ -24,17 +24,22 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from autopilot.config import CONTROLLERS, Config
 from autopilot.core import FlightMode, Severity
 from autopilot.mavlink.codec import M
-from autopilot.mavlink.link import LinkError, open_link
+from autopilot.mavlink.link import Link, LinkError, open_link
 from autopilot.mavlink.modes import custom_mode
 from autopilot.mavlink.router import Router
 from autopilot.mavlink.vocabulary import MAV_SEVERITY
 from autopilot.parameters import ParamsError, ParamStore
+
+if TYPE_CHECKING:
+    from autopilot.mavlink.params import ParamService
+    from autopilot.mavlink.tlog import TlogSet
 
 # The simulator, the controller and the services import numba and compile/load kernels; they
 # are imported after the links are up and a MAV_STATE_BOOT heartbeat is out, so a ground
@@ -66,9 +71,9 @@ class StartupError(RuntimeError):
 class Runtime:
     def __init__(self, cfg: Config) -> None:
         self.cfg = cfg
-        self.links = []
-        self.tlog = None
-        self.router: Router | None = None
+        self.links: list[Link] = []
+        self.tlog: TlogSet | None = None
+        self.params: ParamService | None = None  # None again once closed
         try:
             self._build()
         except BaseException:
@@ -114,11 +119,11 @@ class Runtime:
             from autopilot.mavlink.tlog import TlogSet
 
             try:
-                self.tlog = TlogSet(cfg.log_dir, sysid, self._clock_us, self.links)
+                tlog = self.tlog = TlogSet(cfg.log_dir, sysid, self._clock_us, self.links)
             except OSError as exc:
                 raise StartupError(str(exc)) from None
-            hook = self.tlog.write
-        self.router = Router(
+            hook = tlog.write
+        self.router: Router = Router(
             self.links, sysid, 1, frame_hook=hook, peer_timeout_s=cfg.peer_timeout_s
         )
         self.router.on_error = self._handler_error
@@ -274,8 +279,9 @@ class Runtime:
         """Tell every client (STATUSTEXT) and the console."""
         t = self.vehicle.time_s if hasattr(self, "vehicle") else 0.0
         console.log(LOG_LEVELS[severity], "[%9.3f] %-6s %s", t, SEVERITY_NAMES[severity], text)
-        if self.router is not None:
-            self.router.statustext(MAV_SEVERITY[severity], text)
+        router = getattr(self, "router", None)  # None while starting
+        if router is not None:
+            router.statustext(MAV_SEVERITY[severity], text)
         if getattr(self, "px4", None) is not None:
             self.px4.statustext(MAV_SEVERITY[severity], text)
 
@@ -365,7 +371,7 @@ class Runtime:
 
     def close(self) -> None:
         """Flush parameters and the tlog, close links. Safe to call twice."""
-        if getattr(self, "params", None) is not None:
+        if self.params is not None:
             self.params.close()  # waits for pending parameter writes (their echoes go out)
             self.params = None
         if getattr(self, "px4", None) is not None:

@@ -165,8 +165,9 @@ class Scheduler:
         """Run until ``stop()`` or until simulated time reaches ``until_s``."""
         wall = self.wall
         dt = self.base_dt_s
-        paced = self.speedup is not None
-        scale = dt / self.speedup if paced else 0.0
+        speedup = self.speedup
+        paced = speedup is not None
+        scale = dt / speedup if speedup is not None else 0.0
         end_k = math.inf if until_s is None else round(until_s / dt)
         st = self.stats
         start_wall = wall()

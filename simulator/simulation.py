@@ -289,7 +289,9 @@ class Simulation:
         return self._u.copy()
 
     # ------------------------------------------------------------------------------ step
-    def step(self, w_ref_rad_s: Sequence[float], alpha_cmd_rad: float, dt_s: float) -> None:
+    def step(
+        self, w_ref_rad_s: Sequence[float] | np.ndarray, alpha_cmd_rad: float, dt_s: float
+    ) -> None:
         """Advance by dt_s [s] with rotor speed commands w_ref_rad_s (3) [rad/s] to the ESCs
         and tail tilt command alpha_cmd_rad [rad], both held over dt_s.
 

@@ -128,12 +128,14 @@ def cached_njit(func: F | None = None, **options: Any) -> Any:
     spec = func.__globals__.get("__spec__")  # its real name also under ``python -m``
     module = spec.name if spec is not None and spec.name else func.__module__
     directory = cache_directory(module, Path(func.__code__.co_filename))
-    before = config.CACHE_DIR
-    config.CACHE_DIR = str(directory)  # numba's locator reads it while decorating, not after
+    # numba's locator reads config.CACHE_DIR while decorating, not after (numba sets the
+    # config's names from the environment at run time, hence getattr/setattr)
+    before = getattr(config, "CACHE_DIR", "")
+    setattr(config, "CACHE_DIR", str(directory))  # noqa: B010
     try:
         return numba.njit(cache=True, **options)(func)
     finally:
-        config.CACHE_DIR = before
+        setattr(config, "CACHE_DIR", before)  # noqa: B010
 
 
 def _root(module: str, path: Path) -> Path:

@@ -138,9 +138,19 @@ class VehicleNavigator:
         self.nav.takeoff(alt_m, status.state)
         return self._step_nav(status)
 
-    def reposition(self, status: VehicleStatus, **kw: float | bool) -> NavOutput:
+    def reposition(
+        self,
+        status: VehicleStatus,
+        *,
+        lat_deg: float,
+        lon_deg: float,
+        alt_m: float,
+        amsl: bool,
+        yaw_rad: float,
+        speed_m_s: float,
+    ) -> NavOutput:
         """DO_REPOSITION in geodetic form (see ``Navigator.reposition_global``), in AUTO.LOITER."""
-        self.nav.reposition_global(**kw)  # type: ignore[arg-type]
+        self.nav.reposition_global(lat_deg, lon_deg, alt_m, amsl, yaw_rad, speed_m_s)
         return self._step_nav(status)
 
     def hold_here(self, status: VehicleStatus) -> NavOutput:

@@ -18,6 +18,10 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import numpy as np
 
 LOC_CMD_FACTOR = 1.5
 LOC_CMD_CONFIRM_S = 0.05
@@ -77,10 +81,10 @@ class LossOfControlMonitor:
         t_s: float,
         ts_s: float,
         thrust_n: float,
-        torque_nm: Sequence[float],
-        euler_rad: Sequence[float],
+        torque_nm: Sequence[float] | np.ndarray,
+        euler_rad: Sequence[float] | np.ndarray,
         tilt_max_deg: float,
-        w_cmd_rad_s: Sequence[float],
+        w_cmd_rad_s: Sequence[float] | np.ndarray,
         rotor_speeds: Callable[[], Sequence[float]],
         motor_failsafe: bool,
     ) -> str | None:
@@ -123,7 +127,9 @@ class LossOfControlMonitor:
             return f"tilt {math.degrees(tilt):.0f} deg"
         return None
 
-    def _watch_rotors(self, ts_s: float, w_cmd: Sequence[float], w: Sequence[float]) -> None:
+    def _watch_rotors(
+        self, ts_s: float, w_cmd: Sequence[float] | np.ndarray, w: Sequence[float]
+    ) -> None:
         """While a loss of control is building up: is a rotor lost? A healthy motor commanded
         well above its speed speeds up; one that slows down instead for LOC_ROTOR_CONFIRM_S is
         lost, and stays so until it is seen speeding up toward its command again (the

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from autopilot.core import FlightMode
+
+if TYPE_CHECKING:
+    from autopilot.vehicle.params import VehicleParams
 
 
 @dataclass(frozen=True)
@@ -25,16 +28,16 @@ class PrearmInputs:
     offboard_fresh: bool
 
 
-def prearm_failures(x: PrearmInputs, s: Mapping[str, float]) -> list[str]:
+def prearm_failures(x: PrearmInputs, s: VehicleParams) -> list[str]:
     """Reasons the vehicle may not arm (empty = ready); ``s`` are the parameters."""
     why: list[str] = []
     if not x.controller_ready:
         why.append(f"controller unavailable: {x.design_error or 'not designed'}")
     if not x.estimator_aligned:
         why.append("attitude estimate not ready")
-    if max(abs(x.roll_rad), abs(x.pitch_rad)) > math.radians(s["COM_ARM_TILT"]):
-        why.append(f"tilt above COM_ARM_TILT {s['COM_ARM_TILT']:g} deg")
-    if x.battery_remaining < s["BAT_ARM_MIN"]:
+    if max(abs(x.roll_rad), abs(x.pitch_rad)) > math.radians(s.arm_tilt_max_deg):
+        why.append(f"tilt above COM_ARM_TILT {s.arm_tilt_max_deg:g} deg")
+    if x.battery_remaining < s.battery_arm_min:
         why.append(f"battery {x.battery_remaining * 100:.0f}% below BAT_ARM_MIN")
     needs_pos = x.mode.is_auto or x.mode == FlightMode.POSCTL
     if needs_pos and not x.position_valid:

@@ -10,11 +10,14 @@ target that ALTCTL and altitude-holding OFFBOARD move, and OFFBOARD's slewed yaw
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from autopilot.control import Setpoint
 from autopilot.estimator import Estimate
+
+if TYPE_CHECKING:
+    from autopilot.vehicle.params import VehicleParams
 
 ALT_LEAD_M = 1.0  # ALTCTL: largest distance between the altitude target and the vehicle
 STICK_DEADBAND = 0.05
@@ -60,7 +63,7 @@ class ManualSetpoints:
 
     def manual(
         self,
-        s: Mapping[str, float],
+        s: VehicleParams,
         m: ManualInput | None,
         time_s: float,
         est: Estimate,
@@ -68,15 +71,15 @@ class ManualSetpoints:
         on_ground: bool,
         ts_s: float,
     ) -> Setpoint:
-        """MANUAL / STABILIZED (``hold_altitude`` False) or ALTCTL; ``s`` are the parameters."""
-        fresh = m is not None and time_s - m.time_s <= s["COM_MANCTL_LOSS"]
+        """MANUAL / STABILIZED (``hold_altitude`` False) or ALTCTL; ``s``: the parameters."""
+        fresh = m is not None and time_s - m.time_s <= s.manual_loss_s
         roll = pitch = yaw = 0.0
         throttle = 0.5
         if fresh:
             assert m is not None
             roll, pitch, yaw, throttle = m.roll, m.pitch, m.yaw, m.throttle
-        tilt = math.radians(min(s["MPC_MAN_TILT"], s["MPC_TILTMAX_AIR"]))
-        yaw_rate = yaw * math.radians(s["MPC_MAN_Y_MAX"])
+        tilt = math.radians(min(s.man_tilt_max_deg, s.tilt_max_air_deg))
+        yaw_rate = yaw * math.radians(s.man_yaw_max_deg_s)
         if hold_altitude:
             h = -est.position_ned_m[2]
             if self.alt_sp is None:
@@ -88,7 +91,7 @@ class ManualSetpoints:
             # the target may lead the vehicle by at most 1 m: pushing down on the ground then
             # lowers the thrust (so the land detector sees it) without winding up
             self.alt_sp = min(
-                max(self.alt_sp + stick * s["MPC_Z_VEL_MAX"] * ts_s, h - ALT_LEAD_M),
+                max(self.alt_sp + stick * s.z_vel_max_m_s * ts_s, h - ALT_LEAD_M),
                 h + ALT_LEAD_M,
             )
             if on_ground and stick <= 0.0:
@@ -97,14 +100,14 @@ class ManualSetpoints:
                 self.alt_sp = h - ALT_LEAD_M
             return Setpoint((roll * tilt, -pitch * tilt, 0.0), self.alt_sp, None, yaw_rate)
         self.alt_sp = None
-        thrust = (throttle if fresh else 0.0) / s["MPC_THR_HOVER"] * self.hover_thrust_n
+        thrust = (throttle if fresh else 0.0) / s.thr_hover * self.hover_thrust_n
         return Setpoint(
             (roll * tilt, -pitch * tilt, 0.0), None, min(thrust, self.max_thrust_n), yaw_rate
         )
 
     def offboard(
         self,
-        s: Mapping[str, float],
+        s: VehicleParams,
         o: OffboardTarget,
         est: Estimate,
         previous: Setpoint,
@@ -112,8 +115,8 @@ class ManualSetpoints:
     ) -> Setpoint:
         """OFFBOARD from the last target ``o``; ``previous`` is the setpoint flown last sample
         (a rates-only target integrates from it)."""
-        lim = math.radians(s["MPC_TILTMAX_AIR"])
-        yaw_max = math.radians(s["MPC_MAN_Y_MAX"])
+        lim = math.radians(s.tilt_max_air_deg)
+        yaw_max = math.radians(s.man_yaw_max_deg_s)
         yaw_rate: float | None
         if o.attitude_given:
             phi, theta, psi = o.euler_rad
@@ -147,5 +150,5 @@ class ManualSetpoints:
                 self.alt_sp = -est.position_ned_m[2]
             return Setpoint((phi, theta, psi), self.alt_sp, None, yaw_rate)
         self.alt_sp = None
-        thrust = o.thrust / s["MPC_THR_HOVER"] * self.hover_thrust_n
+        thrust = o.thrust / s.thr_hover * self.hover_thrust_n
         return Setpoint((phi, theta, psi), None, min(thrust, self.max_thrust_n), yaw_rate)

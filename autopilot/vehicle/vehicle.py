@@ -50,6 +50,8 @@ from autopilot.navigation.seam import NavigatorSeam, NavOutput, VehicleStatus
 from autopilot.parameters import ParamStore
 from autopilot.vehicle.land_detector import LandDetector, LandInputs
 from autopilot.vehicle.loss_of_control import LossOfControlMonitor, Reach
+from autopilot.vehicle.params import NAMES as VEHICLE_PARAM_NAMES
+from autopilot.vehicle.params import VehicleParams
 from autopilot.vehicle.prearm import PrearmInputs, prearm_failures
 from autopilot.vehicle.readings import BatteryReading, RotorSpeeds
 from autopilot.vehicle.setpoints import ManualInput, ManualSetpoints, OffboardTarget
@@ -128,6 +130,7 @@ class Vehicle:
         self._adapt_locked = False  # True after a loss-of-control recovery, until disarmed
         self.loss_of_control_count = 0
         self.ts_s = float(ts_s)
+        self.settings = VehicleParams.from_params(store.get)
         self._install_param_hooks()
         self.rebuild_controller()
         self._idle_act = Actuation(self._idle, 0.0, np.zeros(3), 0.0, False)
@@ -136,19 +139,19 @@ class Vehicle:
     def rebuild_controller(self) -> bool:
         """(Re)design the controller from the CTL_* parameters at the running ``ts_s``; keeps
         the old one on failure."""
-        s = self.store
+        s = self.settings
         ts = self.ts_s
-        name = CONTROLLER_NAMES[int(s["CTL_TYPE"])]
+        name = CONTROLLER_NAMES[s.controller_type]
         try:
             design = ControlDesign.from_sim_params(
                 self.p,
                 ts_s=ts,
-                poles_rad_s=(s["CTL_POLE_SLOW"],) * 2 + (s["CTL_POLE_FAST"],) * 2,
-                observer_rad_s=s["CTL_POLE_OBS"],
-                adapt_gain=s["CTL_ADAPT_G0"],
-                adapt_band=s["CTL_ADAPT_BAND"],
-                fuzzy="rates" if s["CTL_FUZZY"] else "off",
-                rls_forgetting=s["CTL_RLS_LAMBDA"],
+                poles_rad_s=(s.pole_slow_rad_s,) * 2 + (s.pole_fast_rad_s,) * 2,
+                observer_rad_s=s.pole_observer_rad_s,
+                adapt_gain=s.adapt_gain,
+                adapt_band=s.adapt_band,
+                fuzzy="rates" if s.fuzzy else "off",
+                rls_forgetting=s.rls_forgetting,
             )
             fc = FlightControl(design, self.geometry, controller=name)
         except (DesignError, ValueError) as exc:
@@ -162,6 +165,12 @@ class Vehicle:
 
     def _install_param_hooks(self) -> None:
         s = self.store
+
+        def refresh(name: str, value: float) -> None:
+            if name in VEHICLE_PARAM_NAMES:
+                self.settings = VehicleParams.from_params(s.get)
+
+        s.on_change("", refresh)  # first: the hooks below read the new snapshot
 
         def only_disarmed(name: str, value: float) -> str | None:
             if self.armed:
@@ -216,9 +225,9 @@ class Vehicle:
                 if _finite_measurement(meas):
                     # the measurement is fine, so the controller itself went non-finite: recover
                     # like any other loss of control and give the nominal design one sample
-                    self._recover(meas, f"controller output not finite ({exc})"[:120])
+                    fc = self._recover(meas, f"controller output not finite ({exc})"[:120])
                     try:
-                        act = self.fc.step(meas, self.setpoint)
+                        act = fc.step(meas, self.setpoint)
                     except ValueError:
                         act = None
                 if act is None:
@@ -245,7 +254,7 @@ class Vehicle:
             act.thrust_n,
             act.torque_nm,
             meas.euler_rad,
-            self.store.values["MPC_TILTMAX_AIR"],
+            self.settings.tilt_max_air_deg,
             self.w_ref,
             lambda: self.esc_rad_s,
             self.failsafe.startswith("motor"),
@@ -253,7 +262,7 @@ class Vehicle:
         if why is not None:
             self._recover(meas, why)
 
-    def _recover(self, meas: Measurement, why: str) -> None:
+    def _recover(self, meas: Measurement, why: str) -> FlightControl:
         """Loss of control: say so (CRITICAL), replace the controller by its nominal design
         with adaptation off until disarmed, and hold level at the current height in ALTCTL
         (the sticks, if any, fly it from there; centred they hold level and height)."""
@@ -261,12 +270,14 @@ class Vehicle:
         self.loc.restart(self.time_s)
         self._adapt_locked = True
         old = self.fc
+        assert old is not None  # only a running controller can lose control
         if not self.rebuild_controller():
             self.fc = old  # keep the running one (rebuild_controller already said why)
+        fc = self.fc if self.fc is not None else old
         h = float(meas.altitude_m)
         level = Setpoint((0.0, 0.0, float(meas.euler_rad[2])), h, None, None)
-        self.fc.reset(meas, level)
-        self.fc.freeze_adaptation(True)
+        fc.reset(meas, level)
+        fc.freeze_adaptation(True)
         self.setpoint = level
         self.notify(
             Severity.CRITICAL,
@@ -279,19 +290,18 @@ class Vehicle:
             # the drift of the excursion, the opposite of calming a vehicle that just lost it
             self._enter_mode(FlightMode.ALTCTL)
         self.pilot.alt_sp = h
+        return fc
 
     def _mode_setpoint(self, est: Estimate) -> Setpoint:
         mode = self.mode
         if mode == FlightMode.OFFBOARD and self.offboard is not None:
             if not isinstance(self.offboard, OffboardTarget) and self.offboard_position is not None:
                 return self.offboard_position.setpoint(self)
-            return self.pilot.offboard(
-                self.store.values, self.offboard, est, self.setpoint, self.ts_s
-            )
+            return self.pilot.offboard(self.settings, self.offboard, est, self.setpoint, self.ts_s)
         if self.navigator is not None and self.navigator.handles(mode):
             return self.navigator.setpoint(self.nav_status())
         return self.pilot.manual(
-            self.store.values,
+            self.settings,
             self.manual,
             self.time_s,
             est,
@@ -304,7 +314,7 @@ class Vehicle:
     def slow_step(self, t_s: float) -> None:
         """Landed state, auto-disarm, offboard/manual loss, navigator tick."""
         self.time_s = t_s
-        s = self.store.values
+        s = self.settings
         est = self.est
         prev = self.landed_state
         self.landed_state = self.land.step(
@@ -325,14 +335,14 @@ class Vehicle:
             took_off = self.land.took_off
             if (
                 took_off
-                and s["COM_DISARM_LAND"] > 0
-                and self.land.on_ground_for_s(t_s) >= s["COM_DISARM_LAND"]
+                and s.disarm_land_s > 0
+                and self.land.on_ground_for_s(t_s) >= s.disarm_land_s
             ):
                 self._disarm("auto-disarmed after landing")
             elif (
                 not took_off
-                and s["COM_DISARM_PRFLT"] > 0
-                and t_s - self._armed_at >= s["COM_DISARM_PRFLT"]
+                and s.disarm_preflight_s > 0
+                and t_s - self._armed_at >= s.disarm_preflight_s
             ):
                 self._disarm("auto-disarmed: no takeoff after arming")
         if est.position_valid != self._position_valid:
@@ -343,13 +353,13 @@ class Vehicle:
                 self.notify(Severity.WARNING, "GPS position lost: horizontal estimate dead-reckons")
         if self.mode == FlightMode.OFFBOARD and self.armed:
             o = self.offboard
-            if o is None or t_s - o.time_s > s["COM_OF_LOSS_T"]:
+            if o is None or t_s - o.time_s > s.offboard_loss_s:
                 self._offboard_lost()
         if self.navigator is not None:
             self.apply_nav(self.navigator.tick(self.nav_status()))
 
     def _offboard_lost(self) -> None:
-        act = int(self.store["COM_OBL_ACT"])
+        act = self.settings.offboard_loss_action
         target = OFFBOARD_LOSS_ACTION.get(act, FlightMode.ALTCTL)
         if target.is_auto and (
             self.navigator is None
@@ -379,7 +389,7 @@ class Vehicle:
                 position_valid=self.est.position_valid,
                 offboard_fresh=self._offboard_fresh(),
             ),
-            self.store.values,
+            self.settings,
         )
 
     def battery_remaining(self) -> float:
@@ -475,6 +485,7 @@ class Vehicle:
         """What the navigator may know of the vehicle now (a frozen copy)."""
         e = self.est
         m = self.manual
+        p, v, a = e.position_ned_m, e.velocity_ned_m_s, e.euler_rad
         return VehicleStatus(
             self.time_s,
             self.ts_s,
@@ -482,7 +493,7 @@ class Vehicle:
             self.armed,
             self.landed_state,
             e.position_valid,
-            NavState(tuple(e.position_ned_m), tuple(e.velocity_ned_m_s), tuple(e.euler_rad)),
+            NavState((p[0], p[1], p[2]), (v[0], v[1], v[2]), (a[0], a[1], a[2])),
             None if m is None else Sticks(m.pitch, m.roll, m.throttle, m.yaw),
             0.0 if m is None else m.time_s,
             self.battery.remaining,
@@ -523,7 +534,7 @@ class Vehicle:
         """Why OFFBOARD cannot be entered now ('' = it can): PX4's rule, a recent stream of
         any accepted setpoint, and a position estimate for position/velocity setpoints."""
         o = self.offboard
-        loss = self.store["COM_OF_LOSS_T"]
+        loss = self.settings.offboard_loss_s
         if o is None:
             return (
                 "no setpoints received; stream SET_POSITION_TARGET_LOCAL_NED, "
@@ -536,12 +547,13 @@ class Vehicle:
             )
         needs = getattr(o, "needs_position", None)
         if needs is not None and needs() and not self.est.position_valid:
-            return f"{o.source} setpoints need a position estimate (no GPS fix)"
+            source = getattr(o, "source", "offboard")  # the edge's position/velocity targets
+            return f"{source} setpoints need a position estimate (no GPS fix)"
         return ""
 
     def _offboard_fresh(self) -> bool:
         o = self.offboard
-        return o is not None and self.time_s - o.time_s <= self.store["COM_OF_LOSS_T"]
+        return o is not None and self.time_s - o.time_s <= self.settings.offboard_loss_s
 
     # -- inputs from the link ------------------------------------------------------------------
     def set_offboard_target(self, target: OffboardTarget) -> None:
