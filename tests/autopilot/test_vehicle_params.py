@@ -41,4 +41,5 @@ def test_a_change_reaches_the_vehicle_before_the_controller_is_redesigned(vehicl
     assert vehicle.store.set("COM_OF_LOSS_T", 2.5) is None
     assert vehicle.settings.offboard_loss_s == 2.5
     assert vehicle.store.set("CTL_TYPE", 1) is None  # arst: the redesign reads the snapshot
+    vehicle.apply_pending_redesign()
     assert vehicle.settings.controller_type == 1 and vehicle.controller_name == "arst"
