@@ -1,9 +1,11 @@
-"""FlightControl's compiled sample gives exactly what its Python form gave, for every option.
+"""FlightControl's compiled sample gives exactly the recorded golden samples, for every option.
 
 The per-sample arithmetic (controller, tilt compensation, decoupling feedforward, both
-allocations, servo model) runs in one numba kernel for speed; the Python version it replaced is
-kept as an oracle in reference_flight.py. Same design, same inputs: every Actuation field and
-every internal must be equal bit for bit, and refused inputs must leave the state untouched.
+allocations, servo model) runs in one numba kernel for speed. Its oracle is recorded data, not
+a code copy: ``golden/flight_kernel.npz`` (``python -m tests.control.record_flight_golden``;
+first recorded from the Python form of the sample the kernel replaced, bit for bit equal). Same
+design, same inputs: every Actuation field and every internal must be equal bit for bit, and
+refused inputs must leave the state untouched.
 """
 
 from __future__ import annotations
@@ -15,85 +17,47 @@ import pytest
 
 from autopilot.control import ControlDesign, FlightControl, Geometry, Measurement, Setpoint
 from simulator import load_params
-from tests.control.reference_flight import ReferenceFlightControl
+from tests.control import record_flight_golden as golden
+
+RERECORD = (
+    "a deliberate change of the sample re-records it: "
+    ".venv/bin/python -m tests.control.record_flight_golden (and says so in the commit)"
+)
 
 
-def _inputs(rng: np.random.Generator, n: int):
-    """A varied run: attitude and altitude targets, held altitude, yaw-rate, direct thrust
-    (and back to the altitude loop), with tilts up to ~70 deg (the tilt cap) and fast rates
-    (large feedforward, saturation)."""
-    alt = 2.0
-    euler = np.array([0.0, 0.0, 0.3])
-    for k in range(n):
-        euler = np.clip(euler + rng.normal(0.0, 0.01, 3), -0.4, 0.4) * (1.0, 1.0, 1.0)
-        rates = rng.normal(0.0, 0.3, 3)
-        e = euler.copy()
-        if k % 37 == 0:  # a jolt: beyond the tilt cap, fast rates (saturation)
-            e[:2] = rng.uniform(-1.2, 1.2, 2)
-            rates = rng.normal(0.0, 5.0, 3)
-        alt += rng.normal(0.0, 0.01)
-        meas = Measurement(e, rates, alt, 0.0)
-        phase = (k // 25) % 5
-        e_sp = tuple(float(v) for v in rng.uniform(-0.1, 0.1, 3))
-        if phase == 0:
-            sp = Setpoint(e_sp, altitude_m=float(alt + rng.uniform(-1, 1)))
-        elif phase == 1:
-            sp = Setpoint(e_sp)  # hold the last altitude target
-        elif phase == 2:
-            sp = Setpoint(e_sp, yaw_rate_rad_s=float(rng.uniform(-2, 2)))
-        elif phase == 3:
-            sp = Setpoint(e_sp, thrust_n=float(rng.uniform(0.0, 30.0)))
-        else:
-            sp = Setpoint(e_sp, yaw_rate_rad_s=0.5)  # back from direct thrust
-        yield k, meas, sp
+@pytest.fixture(scope="module")
+def recorded():
+    return np.load(golden.GOLDEN)
 
 
-OPTIONS = [
-    {},
-    {"decouple": False},
-    {"tail_gyro_yaw": True},
-    {"servo_split": True},
-    {"servo_split": True, "tail_gyro_yaw": True},
-]
-
-
-@pytest.mark.parametrize("preset", ["realistic", "paper"])
-@pytest.mark.parametrize("controller", ["fhybrid", "arst", "rst", "pid"])
-@pytest.mark.parametrize("options", OPTIONS, ids=lambda o: ",".join(o) or "default")
-def test_compiled_sample_is_bit_identical_to_the_python_one(preset, controller, options):
+@pytest.mark.parametrize("preset", golden.PRESETS)
+@pytest.mark.parametrize("controller", golden.CONTROLLERS)
+@pytest.mark.parametrize("options", golden.OPTIONS, ids=lambda o: ",".join(o) or "default")
+def test_compiled_sample_is_bit_identical_to_the_recording(recorded, preset, controller, options):
     p = load_params(preset)
-    design = ControlDesign.from_sim_params(p, ts_s=0.01)
     geo = Geometry.from_sim_params(p)
     assert geo.rotor_inertia_kg_m2 > 0.0 and geo.servo_tau_s > 0.0  # every term is exercised
-    fc = FlightControl(design, geo, controller=controller, **options)
-    ref = ReferenceFlightControl(design, geo, controller=controller, **options)
-    m0 = Measurement((0.0, 0.0, 0.3), (0.0, 0.0, 0.0), 2.0, 0.0)
-    fc.reset(m0, alpha_rad=0.05)
-    ref.reset(m0, alpha_rad=0.05)
-    saturated = 0
-    for k, meas, sp in _inputs(np.random.default_rng(3), 400):
-        if k == 150:
-            fc.freeze_adaptation(True)
-            ref.freeze_adaptation(True)
-        if k == 250:
-            fc.freeze_adaptation(False)
-            ref.freeze_adaptation(False)
-        a = fc.step(meas, sp)
-        b = ref.step(meas, sp)
-        assert np.array_equal(a.w_ref_rad_s, b.w_ref_rad_s), k
-        assert a.alpha_rad == b.alpha_rad, k
-        assert np.array_equal(a.torque_nm, b.torque_nm), k
-        assert a.thrust_n == b.thrust_n, k
-        assert a.saturated == b.saturated, k
-        saturated += a.saturated
-    assert fc.internals() == ref.internals()
+    name = golden.case_name(preset, controller, options)
+    rows, internals = golden.run_case(preset, controller, options)
+    want = recorded[f"{name}/samples"]
+    differ = np.flatnonzero(~np.all((rows == want) | (np.isnan(rows) & np.isnan(want)), axis=1))
+    assert not len(differ), (
+        f"{name}: sample {differ[0]} differs (w_ref 3, alpha, torque 3, thrust, saturated):\n"
+        f"  now      {rows[differ[0]].tolist()}\n  recorded {want[differ[0]].tolist()}\n" + RERECORD
+    )
+    keys = sorted(internals)
+    assert keys == list(recorded[f"{name}/internal_names"]), RERECORD
+    assert np.array_equal([internals[k] for k in keys], recorded[f"{name}/internal_values"]), (
+        RERECORD
+    )
+    saturated = int(rows[:, 8].sum())
     assert saturated > 0  # the saturation branches were compared
     if controller in ("fhybrid", "rst"):
         # ... and the free ones (ARST, fed measurements that do not answer its commands,
         # identifies nonsense and saturates throughout, and the PID's rate loop answers these
         # random 0.3 rad/s rates with full torque; the closed-loop golden trajectories of
         # benchmarks/golden_trajectory.py and tests/control/test_pid.py cover free samples)
-        assert saturated < 400
+        assert saturated < golden.SAMPLES
 
 
 def test_actuations_stay_valid_after_later_samples():
