@@ -92,7 +92,8 @@ class GuidanceLimits:
         for name, v in self.__dict__.items():
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"GuidanceLimits.{name} must be finite and >= 0, got {v!r}")
-        positive = ("xy_acc_m_s2", "xy_vel_p", "z_acc_m_s2", "z_vel_up_m_s", "z_vel_down_m_s")
+        positive: tuple[str, ...] = ("xy_acc_m_s2", "xy_vel_p", "z_acc_m_s2", "z_vel_up_m_s")
+        positive += ("z_vel_down_m_s",)
         positive += ("gravity_m_s2",)
         for name in positive:
             if getattr(self, name) <= 0.0:
