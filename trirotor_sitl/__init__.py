@@ -40,14 +40,14 @@ from pathlib import Path
 
 import pytest
 
-__all__ = ["Sitl", "start_sitl", "upload_plan", "wait_landed", "wait_mode"]
+__all__ = ["Sitl", "free_udp_ports", "start_sitl", "upload_plan", "wait_landed", "wait_mode"]
 
 MAV_STATE_BOOT = 1
 MAV_LANDED_STATE_ON_GROUND = 1
 _LOG_KEY = pytest.StashKey[list]()
 
 
-def _free_udp_ports(n: int) -> list[int]:
+def free_udp_ports(n: int) -> list[int]:
     """n distinct UDP ports free on 127.0.0.1 right now (bound together, then released)."""
     socks = []
     try:
@@ -143,7 +143,7 @@ def start_sitl(
     (a ready heartbeat answered on the listening port)."""
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
-    gcs, api, listen = _free_udp_ports(3)
+    gcs, api, listen = free_udp_ports(3)
     argv = [
         sys.executable,
         "-m",

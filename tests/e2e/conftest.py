@@ -20,27 +20,14 @@ from pathlib import Path
 
 import pytest
 
+from trirotor_sitl import free_udp_ports
+
 REPO = Path(__file__).resolve().parents[2]
 
 
 def free_udp_port() -> int:
     """A UDP port that nothing on 127.0.0.1 is bound to right now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def free_udp_ports(n: int) -> list[int]:
-    socks = []
-    try:
-        for _ in range(n):
-            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            s.bind(("127.0.0.1", 0))
-            socks.append(s)
-        return [s.getsockname()[1] for s in socks]
-    finally:
-        for s in socks:
-            s.close()
+    return free_udp_ports(1)[0]
 
 
 @dataclass
