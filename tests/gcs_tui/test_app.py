@@ -7,7 +7,6 @@ tests/e2e/test_gcs_tui_e2e.py).
 from __future__ import annotations
 
 import asyncio
-import time
 from pathlib import Path
 
 import pytest
@@ -22,17 +21,9 @@ from gcs_tui.screens.modals import ConfirmScreen, PromptScreen
 from gcs_tui.store import TelemetryStore, VehicleView
 from tests.gcs_tui.conftest import free_port
 from tests.gcs_tui.fake_vehicle import FakeVehicle
+from tests.gcs_tui.waits import until
 
 SIZE = (120, 40)
-
-
-async def until(pilot, pred, timeout_s: float = 5.0) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        await pilot.pause(0.05)
-    return pred()
 
 
 @pytest.fixture

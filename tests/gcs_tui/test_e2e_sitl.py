@@ -23,6 +23,7 @@ from gcs_tui.link import MavClient
 from gcs_tui.screens.modals import ConfirmScreen, PromptScreen
 from gcs_tui.store import TelemetryStore
 from tests.e2e.conftest import REPO, sitl_factory  # noqa: F401  (fixture)
+from tests.gcs_tui.waits import until
 
 pytestmark = pytest.mark.e2e
 SIZE = (120, 40)
@@ -34,15 +35,6 @@ def make_app(connection: str) -> GcsApp:
     client = MavClient(parse_connection(connection), store)
     client.start()
     return GcsApp(store, client, connection)
-
-
-async def until(pilot, pred, timeout_s: float = 20.0) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        await pilot.pause(0.1)
-    return pred()
 
 
 def view(app: GcsApp):
@@ -207,7 +199,10 @@ async def test_offboard_nudge_rolls_the_vehicle_and_leaving_stops_it(sitl_factor
         assert await until(pilot, lambda: view(app).mode == "OFFBOARD", 5.0)
         await pilot.press(*["right"] * 6)  # +6 degrees of roll
         assert app.client.offboard.target()[0] == 6.0
-        assert await until(pilot, lambda: view(app).roll_deg > roll_before + 4.0, 5.0)
+        assert await until(pilot, lambda: view(app).roll_deg > roll_before + 4.0), (
+            roll_before,
+            view(app).roll_deg,
+        )
         await pilot.press("1")  # leaving the screen stops the stream; the vehicle must fail safe
         assert await until(pilot, lambda: view(app).mode != "OFFBOARD", 5.0)
         assert not app.client.offboard.running

@@ -10,7 +10,6 @@ independent client's GET_MESSAGE_INTERVAL). Parameter metadata arrives over MAVL
 from __future__ import annotations
 
 import math
-import time
 
 import pytest
 from pymavlink import mavutil
@@ -24,19 +23,11 @@ from gcs_tui.screens.cmdline import CommandLineScreen
 from gcs_tui.screens.map import MapView
 from gcs_tui.store import TelemetryStore
 from tests.e2e.conftest import sitl_factory  # noqa: F401  (fixture)
+from tests.gcs_tui.waits import until
 
 pytestmark = pytest.mark.e2e
 SIZE = (120, 40)
 DEBUG_VECT = 250
-
-
-async def until(pilot, pred, timeout_s: float = 20.0) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        await pilot.pause(0.1)
-    return pred()
 
 
 def view(app: GcsApp):

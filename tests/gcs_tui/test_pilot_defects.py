@@ -22,18 +22,10 @@ from gcs_tui.widgets.horizon import heading_tape
 from gcs_tui.widgets.panels import AttitudePanel, VehiclePanel
 from tests.gcs_tui.conftest import free_port
 from tests.gcs_tui.fake_vehicle import FakeVehicle
+from tests.gcs_tui.waits import until
 
 SIZES = [(80, 24), (120, 40)]
 PLAN = Path(__file__).parent / "data" / "square.plan"
-
-
-async def until(pilot, pred, timeout_s: float = 8.0) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        await pilot.pause(0.05)
-    return pred()
 
 
 @pytest.fixture
@@ -242,8 +234,10 @@ async def test_a_digit_typed_at_once_replaces_the_value_and_enter_never_sends_em
         table.move_cursor(row=table.get_row_index("MIS_TAKEOFF_ALT"))
         await pilot.press("enter", "7")  # no pause: the key comes with the dialog
         assert await until(pilot, lambda: isinstance(app.screen, PromptScreen))
-        await pilot.pause(0.1)
-        assert app.screen.query_one(Input).value == "7"
+        # the forwarded key lands once the dialog has mounted: wait for it, not for a time
+        assert await until(pilot, lambda: app.screen.query_one(Input).value == "7"), (
+            app.screen.query_one(Input).value
+        )
         app.screen.query_one(Input).value = ""
         await pilot.press("enter")
         await pilot.pause(0.2)
@@ -384,7 +378,8 @@ async def test_upload_prompt_completes_the_path(live, tmp_path):
         inp = app.screen.query_one(Input)
         inp.value = str(tmp_path / "sur")
         inp.cursor_position = len(inp.value)
-        await pilot.pause(0.3)
+        # the suggester runs in a worker: wait for its suggestion, then accept it with →
+        assert await until(pilot, lambda: inp._suggestion.endswith("survey.plan"))
         await pilot.press("right")
         assert await until(pilot, lambda: inp.value == str(tmp_path / "survey.plan"))
 
