@@ -48,8 +48,6 @@ class SensorSample:
     gps_satellites: int
 
 
-_new_object = object.__new__
-
 NOISE_BLOCK = 64
 """Samples of noise drawn from the Generator at once (64 x 16 normals). A Generator's
 ``standard_normal`` fills its output in order, so one draw of (64, 16) gives exactly the
@@ -144,21 +142,16 @@ class SensorModel:
         v = np.empty(16)
         sense_kernel(x, u, p, y, need_outputs, self._mag_ned, self._bias, self._std, n, noise, v)
         baro = float(v[9])
-        # A frozen dataclass's __init__ sets each field through object.__setattr__ (1.6 us
-        # for these nine); filling the instance dict directly makes the same object in 1.0.
-        s = _new_object(SensorSample)
-        s.__dict__.update(
-            {
-                "gyro_rad_s": v[0:3],
-                "accel_m_s2": v[3:6],
-                "mag_gauss": v[6:9],
-                "baro_alt_m": baro,
-                "baro_pressure_pa": isa_pressure_pa(self.ground_altitude_amsl_m + baro),
-                "gps_position_ned_m": v[10:13],
-                "gps_velocity_ned_m_s": v[13:16],
-                "gps_fix": 3,
-                "gps_satellites": self._satellites,
-            }
+        s = SensorSample(
+            gyro_rad_s=v[0:3],
+            accel_m_s2=v[3:6],
+            mag_gauss=v[6:9],
+            baro_alt_m=baro,
+            baro_pressure_pa=isa_pressure_pa(self.ground_altitude_amsl_m + baro),
+            gps_position_ned_m=v[10:13],
+            gps_velocity_ned_m_s=v[13:16],
+            gps_fix=3,
+            gps_satellites=self._satellites,
         )
         return s
 

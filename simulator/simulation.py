@@ -356,7 +356,10 @@ class Simulation:
         t = np.empty(T_N)
         _truth_kernel(x, self._u, self._p, y, need, self._erpm_per_rad_s, t)
         # one compiled call and the instance dict filled at once: a frozen dataclass sets
-        # each of these 20 fields through object.__setattr__ (8.9 us per call before)
+        # each of these 20 fields through object.__setattr__ (8.9 us per call before). Kept
+        # (issue 9, measured): research/paper.py's loop reads the truth every sample, and the
+        # plain constructor cost 28.6 us per call against 19.1 here, next to 31.2 us for a
+        # 10 ms sim.step (medians of 5, load average 11 on 2 cores)
         tr = _new_object(Truth)
         tr.__dict__.update(
             {
