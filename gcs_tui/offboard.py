@@ -51,15 +51,10 @@ class OffboardStreamer:
         self._thread: threading.Thread | None = None
         self.sent = 0
         self.stop_reason = ""
-        self._started_at = 0.0
 
     @property
     def running(self) -> bool:
         return self._thread is not None and self._thread.is_alive()
-
-    def running_for_s(self) -> float:
-        """Seconds since streaming started (0 when not running)."""
-        return time.monotonic() - self._started_at if self.running else 0.0
 
     def set_target(self, roll: float, pitch: float, yaw: float, thrust: float) -> None:
         vals = (roll, pitch, yaw, thrust)
@@ -92,7 +87,7 @@ class OffboardStreamer:
             raise TransactionError("no offboard setpoint yet: set one from the vehicle's attitude")
         self._stop.clear()
         self.stop_reason = ""
-        self._started_at = time.monotonic()
+        self.sent = 0  # setpoints of this stream (the OFFBOARD request waits for ten)
         self._thread = threading.Thread(target=self._run, name="offboard-20hz", daemon=True)
         self._thread.start()
 

@@ -27,7 +27,8 @@ ROLL_STEP_DEG = 1.0
 YAW_STEP_DEG = 5.0
 THRUST_STEP = 0.02
 HOVER_THRUST_PARAMS = ("MPC_THR_HOVER", "HOVER_THRUST", "MOT_THST_HOVER")
-OFFBOARD_LEAD_S = 0.5  # setpoints streamed before OFFBOARD is requested
+OFFBOARD_LEAD_SETPOINTS = 10  # setpoints sent (0.5 s at 20 Hz) before OFFBOARD is requested
+OFFBOARD_LEAD_MAX_S = 5.0  # ... or give up and say why
 
 
 def parse_setpoint(text: str) -> tuple[float, float, float, float]:
@@ -198,13 +199,22 @@ class OffboardScreen(GcsScreen):
 
     def action_offboard(self) -> None:
         """Stream, then ask for OFFBOARD once the vehicle has had setpoints for a while (PX4
-        accepts OFFBOARD only while setpoints arrive; 0.5 s is 10 of them)."""
+        accepts OFFBOARD only while setpoints arrive): after 10 of them, 0.5 s at 20 Hz."""
         client, s = self.ctx.client, self.streamer
         if client is None or s is None or not (s.running or self._start()):
             return
 
         def work() -> None:
-            time.sleep(max(0.0, OFFBOARD_LEAD_S - s.running_for_s()))
+            # Counted, not timed: on a busy machine 0.5 s of wall time may hold fewer than
+            # ten sends, and the vehicle refuses OFFBOARD without a recent stream.
+            deadline = time.monotonic() + OFFBOARD_LEAD_MAX_S
+            while s.running and s.sent < OFFBOARD_LEAD_SETPOINTS:
+                if time.monotonic() > deadline:
+                    raise TransactionError(
+                        f"mode OFFBOARD not requested: only {s.sent} setpoints sent in "
+                        f"{OFFBOARD_LEAD_MAX_S:g} s"
+                    )
+                time.sleep(0.01)
             if not s.running:
                 raise TransactionError(f"mode OFFBOARD not requested: {s.stop_reason}")
             client.commands.set_mode("OFFBOARD")
