@@ -25,6 +25,16 @@ from autopilot.control.polynomials import (
 CHANNELS = ("phi", "theta", "psi", "h")
 Model = Literal["zoh", "paper_literal"]
 
+INTEGRAL_OBSERVER_DEADBEAT_RAD_S = 3.0
+"""Observer pair of the integral design when the plain design's observer is deadbeat (A0 = q,
+Ts >= 0.1 s): A0 = (q - e^{-3 Ts})^2. Squaring the deadbeat A0 (q^2) left the paper preset's
+roll loop at Ms 3.88, PM 18 deg, GM 2.8 dB and unstable on the uncertainty set's vertex plants
+(closed-loop radius 1.146): 59/64 Monte-Carlo vehicles oscillated. Slow auxiliary poles are
+Landau's robustification. At 3 rad/s: roll Ms 2.50, PM 26.5 deg, GM 5.4 dB, worst vertex
+radius 0.868 (yaw 2.61, 25.6 deg, 5.0 dB, 0.918); 2 rad/s matches the plain design's Ms (2.22)
+but rejects a torque slower (paper campaign: e_ss median 0.008 against 0.001 deg, settling
+median 3.3 against 2.35 s). docs/CONTROL.md, "Integral action at Ts = 0.2 s"."""
+
 
 @dataclass(frozen=True)
 class ChannelDesign:
@@ -94,13 +104,16 @@ def design_channel(
     observer_rad_s: float | None,
     model: Model = "zoh",
     integral: bool = False,
+    integral_observer_rad_s: float | None = None,
 ) -> ChannelDesign:
     """Pole-placement RST for one channel (Diophantine via the Sylvester system).
 
     ``integral``: put the fixed factor ``Hr = q - 1`` in R (integral action: zero steady error
     under a constant input disturbance). The closed loop gains one pole, placed on the observer:
-    ``A0`` is squared (``q^2`` or ``(q - e^{-p0 Ts})^2``), so ``y/uc = B (t0 q + t1) / Am`` and
-    the reference model are the same as without it."""
+    ``A0 = (q - e^{-p0 Ts})^2`` with ``p0 = integral_observer_rad_s``, by default the plain
+    design's observer pole squared (100-400 Hz: 50 rad/s) or, when that is deadbeat (A0 = q),
+    :data:`INTEGRAL_OBSERVER_DEADBEAT_RAD_S`. The observer cancels in ``y/uc = B (t0 q + t1) /
+    Am``, so the reference model is the same as without it."""
     if model == "zoh":
         A, B = zoh_axis_model(gain_k, tau_m_s, ts_s)
     elif model == "paper_literal":
@@ -110,7 +123,12 @@ def design_channel(
     Am, A0 = desired_polynomials(poles_rad_s, observer_rad_s, ts_s)
     Hr = np.array([1.0, -1.0]) if integral else np.ones(1)
     if integral:
-        A0 = np.polymul(A0, A0)
+        p0 = integral_observer_rad_s
+        if p0 is None:
+            p0 = INTEGRAL_OBSERVER_DEADBEAT_RAD_S if observer_rad_s is None else observer_rad_s
+        if not (math.isfinite(p0) and p0 > 0.0):
+            raise DesignError(f"integral_observer_rad_s must be finite and > 0, got {p0!r}")
+        A0 = np.poly([math.exp(-p0 * ts_s)] * 2)
     R, S, _ = solve_diophantine_fixed(A, B, np.polymul(A0, Am), Hr)
     b1 = float(np.sum(B))
     if abs(b1) < 1e-300:
@@ -142,6 +160,9 @@ class ControlDesign:
     integral: bool = False
     """Integral action: the fixed part ``Hr = q - 1`` in R (Landau's standard practice), for
     the fixed RST and F-Hybrid; zero steady-state error under a constant torque."""
+    integral_observer_rad_s: float | None = None
+    """Observer pair of the integral design, A0 = (q - e^{-p0 Ts})^2 [rad/s]; None = the plain
+    design's observer pole, or INTEGRAL_OBSERVER_DEADBEAT_RAD_S if that is deadbeat."""
     # MIT rule (F-Hybrid)
     adapt_gain: float = 1.0
     """g0: base MIT adaptation gain; the fuzzy supervisor scales it by G/G_nominal."""
@@ -250,6 +271,7 @@ class ControlDesign:
                 self.observer_rad_s,
                 self.model,
                 self.integral,
+                self.integral_observer_rad_s,
             )
             for n, k, tau in zip(CHANNELS, gains, taus, strict=True)
         )

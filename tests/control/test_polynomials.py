@@ -115,3 +115,38 @@ def test_default_rates_and_radius():
     assert d.radius == 0.995 and d.observer_rad_s == 50.0 and d.poles_rad_s[2] == 25.0
     assert [c.name for c in d.channels] == ["phi", "theta", "psi", "h"]
     assert d.with_(ts_s=0.0025).channels[0].A[3] == pytest.approx(-math.exp(-0.0025 / 0.03))
+
+
+@pytest.mark.parametrize("preset, ts", [("paper", 0.2), ("realistic", 0.01)])
+def test_integral_design_keeps_margins_and_the_uncertainty_set_stable(preset, ts):
+    """Integral action (Hr = q - 1) must not cost the loop its robustness. Squaring the
+    deadbeat observer (A0 = q^2 at Ts = 0.2 s) gave Ms 3.88, PM 18 deg and an unstable vertex
+    plant (closed-loop radius 1.146: 59/64 Monte-Carlo vehicles oscillated); the slow observer
+    pair keeps every vertex of the uncertainty set stable (radius < 0.93) with Ms < 2.7, PM >
+    25 deg, and a constant input torque leaves no steady error."""
+    from research.margins import rst_margins, rst_spectral_radius
+    from simulator import load_params
+
+    p = load_params(preset)
+    d = ControlDesign.from_sim_params(p, ts_s=ts, integral=True)
+    plain = ControlDesign.from_sim_params(p, ts_s=ts)
+    for ch, ch0 in zip(d.channels[:3], plain.channels[:3], strict=True):
+        tau = d.tau_yaw if ch.name == "psi" else d.tau_m_s
+        m = rst_margins(ch.A, ch.B, ch.R, ch.S, ts)
+        assert m["ms"] < 2.7 and m["phase_margin_deg"] > 25.0, (ch.name, m)
+        worst = max(
+            rst_spectral_radius(*zoh_axis_model(ch.gain_k * g, tau * lag, ts), ch.R, ch.S)
+            for g in (*d.robust_gain_range, 1.0)
+            for lag in (*d.robust_lag_range, 1.0)
+        )
+        worst0 = max(
+            rst_spectral_radius(*zoh_axis_model(ch0.gain_k * g, tau * lag, ts), ch0.R, ch0.S)
+            for g in (*d.robust_gain_range, 1.0)
+            for lag in (*d.robust_lag_range, 1.0)
+        )
+        # every vertex loop stable, with a decay margin (A0 = q^2 gave 1.146 at Ts = 0.2 s)
+        assert worst < (0.93 if ts >= 0.1 else worst0 + 0.01), (ch.name, worst, worst0)
+        # y/d = B R / (A R + B S): R(1) = 0, no steady error under a constant torque
+        assert abs(np.polyval(ch.R, 1.0)) < 1e-12
+        # the reference model is unchanged: y/uc = B (t0 q + t1) / Am
+        assert ch.t0 == pytest.approx(ch0.t0) and np.allclose(ch.Am, ch0.Am)
