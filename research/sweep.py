@@ -330,7 +330,7 @@ def report_markdown(
 ) -> str:
     dopts = design_options or {}
     integ = (
-        "integral action on (Hr = q - 1 in the fixed RST and F-Hybrid)"
+        "integral action on (Hr = q - 1 in the fixed RST, F-Hybrid and the adaptive RST)"
         if dopts.get("integral")
         else "no integral action in the RST designs (a constant torque leaves an offset there; "
         "the PID has its integrator)"
@@ -502,7 +502,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--integral",
         action="store_true",
-        help="integral action in the RST designs (fixed RST and F-Hybrid: Hr = q - 1)",
+        help="integral action in the RST designs (fixed RST, F-Hybrid, adaptive RST: Hr = q - 1)",
     )
     ap.add_argument(
         "--design",

@@ -279,18 +279,17 @@ class ARSTController(_ChannelBank):
     name = "arst"
 
     def __init__(self, design: ControlDesign):
-        if design.integral:
-            raise ValueError(
-                "the adaptive RST re-solves the plain (5x5) Diophantine: integral action is "
-                "an option of the fixed RST and F-Hybrid only"
-            )
         self.design = design
         n = len(CHANNELS)
         cp = np.zeros((n, K.AR_NCP))
         for c, ch in enumerate(design.channels):
-            cp[c, K.AR_D : K.AR_D + 5] = ch.Ac[1:]
+            cp[c, K.AR_D : K.AR_D + 5] = ch.Ac[1:6]
             cp[c, K.AR_AM1] = float(np.sum(ch.Am))
             cp[c, K.AR_A0] = ch.A0[1]
+            if ch.integral:  # the same fixed part Hr = q - 1; A0 and A0 Am one degree up
+                cp[c, K.AR_D6] = ch.Ac[6]
+                cp[c, K.AR_A02] = ch.A0[2]
+                cp[c, K.AR_INT] = 1.0
             cp[c, K.AR_AFIX : K.AR_AFIX + 3] = ch.A[1:]
             cp[c, K.AR_WRAP] = 1.0 if ch.name == "psi" else 0.0
             cp[c, K.AR_RECENTRE] = RECENTRE[ch.name]
@@ -324,11 +323,17 @@ class ARSTController(_ChannelBank):
         for i in range(first, 6):
             p0[i, i] = self._p0_diag[c, i]
         row[K.AX_P : K.AX_P + 36] = p0.ravel()
-        row[K.AX_RS : K.AX_RS + 7] = ch.theta
+        th = ch.theta  # r0 r1 s0 .. s_n t0 t1
+        if ch.integral:  # in use: r0 r1 s0 s1 s2 t0 t1, and s3 in its own slot
+            row[K.AX_RS : K.AX_RS + 7] = np.r_[th[:5], th[6:]]
+            row[K.AX_S3] = th[5]
+        else:
+            row[K.AX_RS : K.AX_RS + 7] = th
         org = y0 if ORIGIN_AT_RESET[ch.name] else 0.0
         row[K.AX_ORG] = org
         row[K.AX_YH : K.AX_YH + 3] = y0 - org
         row[K.AX_CH : K.AX_CH + 2] = uc0 - org
+        row[K.AX_CH3] = uc0 - org
         row[K.AX_YPREV] = y0
 
     def freeze(self, frozen: bool) -> None:
@@ -353,6 +358,8 @@ class ARSTController(_ChannelBank):
                 out[f"{ch}.{nm}"] = float(row[K.AX_TH + i])
             for i, nm in enumerate(names):
                 out[f"{ch}.{nm}"] = float(row[K.AX_RS + i])
+            if self.design.integral:
+                out[f"{ch}.s3"] = float(row[K.AX_S3])
             out[f"{ch}.eps"] = float(row[K.AX_EPS])
             out[f"{ch}.cond"] = float(row[K.AX_COND])
             out[f"{ch}.kept"] = float(row[K.AX_KEPT])

@@ -391,7 +391,10 @@ AR_A0 = 6  # a0c, A0 = q + a0c
 AR_AFIX = 7  # design a1 a2 a3 (used when structured)
 AR_WRAP = 10
 AR_RECENTRE = 11
-AR_NCP = 12
+AR_D6 = 12  # d6 of A0 Am (integral action: deg A0 Am = 6)
+AR_A02 = 13  # a02, A0 = q^2 + a0c q + a02 (integral action)
+AR_INT = 14  # 1.0: integral action, the fixed factor Hr = q - 1 in R
+AR_NCP = 15
 
 # ---- adaptive RST baseline: state ----
 AX_TH = 0  # estimates a1 a2 a3 b0 b1 b2
@@ -406,7 +409,9 @@ AX_COND = 59  # last Sylvester condition number (1-norm)
 AX_KEPT = 60  # re-solves refused (ill-conditioned or no DC gain)
 AX_U = 61
 AX_ORG = 62
-AX_NX = 63
+AX_S3 = 63  # s3 in use (integral action: deg S = 3)
+AX_CH3 = 64  # uc(k-3) (integral action)
+AX_NX = 65
 
 
 @numba.njit(cache=True)
@@ -470,6 +475,64 @@ def _resolve_rst(a1, a2, a3, b0, b1, b2, cp_row, rs):  # pragma: no cover - comp
 
 
 @numba.njit(cache=True)
+def _resolve_rst_integral(a1, a2, a3, b0, b1, b2, cp_row, rs):  # pragma: no cover - compiled
+    """With integral action: ``A Hr R' + B S = A0 Am`` (Hr = q - 1, R' monic deg 2, S deg 3,
+    deg A0 Am = 6) by the 6x6 Sylvester system; ``rs`` = r0 r1 s0 s1 s2 t0 t1 s3 (r0, r1 of
+    R'). Returns cond_1 (inf if refused); ``rs`` is only overwritten on success."""
+    # A' = A (q - 1) = q^4 + c1 q^3 + c2 q^2 + c3 q + c4
+    c1 = a1 - 1.0
+    c2 = a2 - a1
+    c3 = a3 - a2
+    c4 = -a3
+    m = np.zeros((6, 6))
+    ap = (1.0, c1, c2, c3, c4)
+    for j in range(2):  # r_j multiplies A' q^(1 - j): row i + j (below the leading power)
+        for i in range(5):
+            m[i + j, j] = ap[i]
+    bb = (b0, b1, b2)
+    for j in range(4):  # s_j multiplies B q^(3 - j): row i + j
+        for i in range(3):
+            m[i + j, 2 + j] = bb[i]
+    bsum = b0 + b1 + b2
+    if not (abs(bsum) > 1e-300) or not np.all(np.isfinite(m)):
+        return np.inf
+    det = np.linalg.det(m)
+    if det == 0.0 or not math.isfinite(det):
+        return np.inf
+    minv = np.linalg.inv(m)
+    n1 = 0.0
+    ni = 0.0
+    for j in range(6):
+        s = 0.0
+        si = 0.0
+        for i in range(6):
+            s += abs(m[i, j])
+            si += abs(minv[i, j])
+        n1 = max(n1, s)
+        ni = max(ni, si)
+    cond = n1 * ni
+    if not (cond < 1e8):
+        return cond
+    rhs = np.empty(6)
+    rhs[0] = cp_row[AR_D] - c1
+    rhs[1] = cp_row[AR_D + 1] - c2
+    rhs[2] = cp_row[AR_D + 2] - c3
+    rhs[3] = cp_row[AR_D + 3] - c4
+    rhs[4] = cp_row[AR_D + 4]
+    rhs[5] = cp_row[AR_D6]
+    sol = minv @ rhs
+    for i in range(6):
+        if not math.isfinite(sol[i]):
+            return np.inf
+    for i in range(5):
+        rs[i] = sol[i]
+    rs[5] = cp_row[AR_AM1] / bsum
+    rs[6] = 0.0
+    rs[7] = sol[5]
+    return cond
+
+
+@numba.njit(cache=True)
 def arst_step(
     cp, x, y, uc, lam, dead_zone, trace_max, structured, adapt, u_out
 ):  # pragma: no cover
@@ -485,7 +548,7 @@ def arst_step(
             return False
     phi = np.empty(6)
     pphi = np.empty(6)
-    rs = np.empty(7)
+    rs = np.empty(8)
     for c in range(n):
         if cp[c, AR_WRAP] > 0.5:
             ya = x[c, AX_YPREV] + _wrap_pi(y[c] - x[c, AX_YPREV])
@@ -500,6 +563,7 @@ def arst_step(
                 x[c, AX_YH + i] -= delta
             for i in range(2):
                 x[c, AX_CH + i] -= delta
+            x[c, AX_CH3] -= delta
         yv = ya - x[c, AX_ORG]
         ucv = uca - x[c, AX_ORG]
         phi[0] = -x[c, AX_YH]
@@ -551,16 +615,24 @@ def arst_step(
             a2 = x[c, AX_TH + 1]
             a3 = x[c, AX_TH + 2]
         # Re-solve the Diophantine for the new estimates (unchanged estimates, same answer).
+        integral = cp[c, AR_INT] > 0.5
         if updated:
             for i in range(7):
                 rs[i] = x[c, AX_RS + i]
-            cond = _resolve_rst(
-                a1, a2, a3, x[c, AX_TH + 3], x[c, AX_TH + 4], x[c, AX_TH + 5], cp[c], rs
-            )
+            rs[7] = x[c, AX_S3]
+            if integral:
+                cond = _resolve_rst_integral(
+                    a1, a2, a3, x[c, AX_TH + 3], x[c, AX_TH + 4], x[c, AX_TH + 5], cp[c], rs
+                )
+            else:
+                cond = _resolve_rst(
+                    a1, a2, a3, x[c, AX_TH + 3], x[c, AX_TH + 4], x[c, AX_TH + 5], cp[c], rs
+                )
             x[c, AX_COND] = cond
             if cond < 1e8:
                 for i in range(7):
                     x[c, AX_RS + i] = rs[i]
+                x[c, AX_S3] = rs[7]
             else:
                 x[c, AX_KEPT] += 1.0
         r0 = x[c, AX_RS]
@@ -571,22 +643,42 @@ def arst_step(
         t0 = x[c, AX_RS + 5]
         t1 = x[c, AX_RS + 6]
         a0c = cp[c, AR_A0]
-        u = (
-            -r0 * x[c, AX_UH]
-            - r1 * x[c, AX_UH + 1]
-            + t0 * ucv
-            + (t0 * a0c + t1) * x[c, AX_CH]
-            + t1 * a0c * x[c, AX_CH + 1]
-            - s0 * yv
-            - s1 * x[c, AX_YH]
-            - s2 * x[c, AX_YH + 1]
-        )
+        if integral:
+            # R = (q - 1) R' = q^3 + (r0 - 1) q^2 + (r1 - r0) q - r1, S deg 3,
+            # T = (t0 q + t1)(q^2 + a0c q + a02)
+            a02 = cp[c, AR_A02]
+            s3 = x[c, AX_S3]
+            u = (
+                -(r0 - 1.0) * x[c, AX_UH]
+                - (r1 - r0) * x[c, AX_UH + 1]
+                + r1 * x[c, AX_UH + 2]
+                + t0 * ucv
+                + (t0 * a0c + t1) * x[c, AX_CH]
+                + (t0 * a02 + t1 * a0c) * x[c, AX_CH + 1]
+                + t1 * a02 * x[c, AX_CH3]
+                - s0 * yv
+                - s1 * x[c, AX_YH]
+                - s2 * x[c, AX_YH + 1]
+                - s3 * x[c, AX_YH + 2]
+            )
+        else:
+            u = (
+                -r0 * x[c, AX_UH]
+                - r1 * x[c, AX_UH + 1]
+                + t0 * ucv
+                + (t0 * a0c + t1) * x[c, AX_CH]
+                + t1 * a0c * x[c, AX_CH + 1]
+                - s0 * yv
+                - s1 * x[c, AX_YH]
+                - s2 * x[c, AX_YH + 1]
+            )
         x[c, AX_UH + 2] = x[c, AX_UH + 1]
         x[c, AX_UH + 1] = x[c, AX_UH]
         x[c, AX_UH] = u
         x[c, AX_YH + 2] = x[c, AX_YH + 1]
         x[c, AX_YH + 1] = x[c, AX_YH]
         x[c, AX_YH] = yv
+        x[c, AX_CH3] = x[c, AX_CH + 1]
         x[c, AX_CH + 1] = x[c, AX_CH]
         x[c, AX_CH] = ucv
         x[c, AX_YPREV] = ya
