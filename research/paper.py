@@ -38,9 +38,9 @@ RECORD_DT_S = 0.005
 CONTROLLERS = ("fhybrid", "arst", "rst", "pid")
 """Every controller, all designed on the same nominal model and poles (docs/CONTROL.md)."""
 LABELS = {"fhybrid": "F-Hybrid", "arst": "adaptive RST", "rst": "fixed RST", "pid": "cascaded PID"}
-INTEGRAL_CAPABLE = ("fhybrid", "rst")
-"""Controllers whose design takes ``integral=True`` (the fixed part q - 1 in R); the PID has
-its own integrator, the adaptive RST re-solves the plain Diophantine."""
+INTEGRAL_CAPABLE = ("fhybrid", "rst", "arst")
+"""Controllers whose design takes ``integral=True`` (the fixed part q - 1 in R; the adaptive
+RST re-solves the Diophantine with the same fixed part); the PID has its own integrator."""
 SIGNALS = ("phi", "theta", "psi", "h", "U")
 UNITS = {"phi": "deg", "theta": "deg", "psi": "deg", "h": "m", "U": "m/s"}
 REFERENCE_PHYSICS = {"integrator": "rk4", "physics_dt_s": 1e-4}
@@ -784,9 +784,10 @@ def _loop_polys(run: Run, c: int, which: str):
         Rp = np.array([1.0, th[0], th[1]])
         return np.polymul(ch.Hr, Rp), np.array(th[2:-2])
     # arst
-    R = np.array([1.0, float(it[f"{ax}.r0"][-1]), float(it[f"{ax}.r1"][-1])])
-    S = np.array([float(it[f"{ax}.{k}"][-1]) for k in ("s0", "s1", "s2")])
-    return R, S
+    Rp = np.array([1.0, float(it[f"{ax}.r0"][-1]), float(it[f"{ax}.r1"][-1])])
+    names = ("s0", "s1", "s2", "s3") if ch.integral else ("s0", "s1", "s2")
+    S = np.array([float(it[f"{ax}.{k}"][-1]) for k in names])
+    return np.polymul(ch.Hr, Rp), S
 
 
 def true_axis_plants(run: Run):
@@ -860,6 +861,97 @@ def write_margins(recs: list[dict], outdir: Path) -> None:
             f"{_fmt(r['ms'], 2)} | {_fmt(r['spectral_radius'], 3)} |"
         )
     (outdir / "margins.md").write_text("\n".join(lines).replace("not settled", "-") + "\n")
+
+
+WINDOW_S = 2.5
+"""Window of the peak-error table (windows.md): the robust scenario's torque step is at 2.5 s."""
+
+
+def run_windows(run: Run, margin_recs: list[dict], window_s: float = WINDOW_S) -> dict:
+    """Is the error bounded, and does it shrink? Peak |angle - target| [deg] per attitude axis
+    in consecutive ``window_s`` windows, the updates the projection refused (F-Hybrid; the
+    ARST's refused re-solves), the crash time, and the end-of-run controller's margins against
+    the true linearised plant (``margin_recs``: this run's :func:`run_margins` records)."""
+    sc = run.scenario
+    t = run.t
+    n_win = max(1, math.ceil(sc.duration_s / window_s - 1e-9))
+    peaks: dict[str, list[float | None]] = {}
+    for ax in AXES:
+        y = run.data[ax]
+        target = np.zeros_like(y)
+        if ax == "phi" and sc.roll_step is not None:
+            target = np.where(t >= sc.roll_step[0] - 1e-9, sc.roll_step[1], 0.0)
+        err = np.abs(y - target)
+        row: list[float | None] = []
+        for k in range(n_win):
+            m = (t >= k * window_s - 1e-9) & (t < (k + 1) * window_s - 1e-9)
+            if k == n_win - 1:
+                m |= t >= k * window_s - 1e-9
+            row.append(float(err[m].max()) if np.any(m) else None)
+        peaks[ax] = row
+    refused = {}
+    for ax in AXES:
+        key = {"fhybrid": f"{ax}.rejected", "arst": f"{ax}.kept"}.get(run.controller)
+        refused[ax] = int(run.internals[key][-1]) if key in run.internals else None
+    end_true = {
+        r["axis"]: {
+            k: r[k] for k in ("gain_margin_db", "phase_margin_deg", "ms", "spectral_radius")
+        }
+        for r in margin_recs
+        if r["controller_state"] == "end"
+        and r["plant"] == "true"
+        and r["controller"] == run.controller
+        and r["scenario"] == sc.name
+    }
+    return {
+        "scenario": sc.name,
+        "controller": run.controller,
+        "integral": bool(run.design is not None and run.design.integral),
+        "window_s": window_s,
+        "peak_deg": peaks,
+        "refused": refused,
+        "crashed_s": _crash_time(run),
+        "end_margins_true": end_true,
+    }
+
+
+def write_windows(recs: list[dict], outdir: Path) -> None:
+    """windows.json and windows.md: :func:`run_windows` for every run."""
+    (outdir / "windows.json").write_text(json.dumps(recs, indent=1))
+    lines = [
+        "# Peak attitude error per window",
+        "",
+        "Peak |angle - target| [deg] in consecutive windows (roll / pitch / yaw); refused: "
+        "updates the projection refused (F-Hybrid) or re-solves kept (adaptive RST) by the "
+        "end; end margins: the controller in use at the end against the simulated vehicle's "
+        "linearised axis (PM [deg] / Ms / closed-loop radius).",
+        "",
+    ]
+    for sc in dict.fromkeys(r["scenario"] for r in recs):
+        rows = [r for r in recs if r["scenario"] == sc]
+        w = rows[0]["window_s"]
+        n = len(rows[0]["peak_deg"]["phi"])
+        head = [f"{k * w:g}-{(k + 1) * w:g} s" for k in range(n)]
+        lines += [
+            f"## {sc}",
+            "",
+            "| controller | axis | " + " | ".join(head) + " | refused | crashed [s] "
+            "| end PM / Ms / rho (true plant) |",
+            "|---|---|" + "---|" * n + "---|---|---|",
+        ]
+        for r in rows:
+            lab = LABELS[r["controller"]] + (", integral" if r["integral"] else "")
+            for ax in AXES:
+                m = r["end_margins_true"].get(ax, {})
+                lines.append(
+                    f"| {lab} | {ax} | "
+                    + " | ".join(_fmt(v, 3) for v in r["peak_deg"][ax])
+                    + f" | {_fmt(r['refused'][ax], 0)} | {_fmt(r['crashed_s'], 2)} | "
+                    f"{_fmt(m.get('phase_margin_deg'), 1)} / {_fmt(m.get('ms'), 2)} / "
+                    f"{_fmt(m.get('spectral_radius'), 3)} |"
+                )
+        lines.append("")
+    (outdir / "windows.md").write_text("\n".join(lines).replace("not settled", "-"))
 
 
 def write_frequency_figures(runs: dict[str, Run], outdir: Path) -> list[Path]:
@@ -975,6 +1067,7 @@ def reproduce(
     prog = _Progress(len(scenarios) * (len(controllers) + (1 if figures else 0)), stream)
     records: list[dict] = []
     margin_recs: list[dict] = []
+    window_recs: list[dict] = []
     for sc in scenarios:
         sdir = outdir / sc.name
         sdir.mkdir(exist_ok=True)
@@ -989,7 +1082,9 @@ def reproduce(
             prog.step_done()
             write_csv(runs[c], sdir / f"{c}.csv")
             records += run_metrics(runs[c])
-            margin_recs += run_margins(runs[c])
+            mrec = run_margins(runs[c])
+            margin_recs += mrec
+            window_recs.append(run_windows(runs[c], mrec))
         if figures:
             prog.update(f"{sc.name} / figures", 0.0)
             write_figures(runs, sdir)
@@ -998,8 +1093,10 @@ def reproduce(
             prog.update(f"{sc.name} / figures", 0.0)
     write_metrics(records, scenarios, outdir)
     write_margins(margin_recs, outdir)
+    write_windows(window_recs, outdir)
     prog.close(
-        f"wrote {outdir}/metrics.md, metrics.json, metrics.csv, margins.json, margins.md and "
+        f"wrote {outdir}/metrics.md, metrics.json, metrics.csv, margins.json, margins.md, "
+        f"windows.md, windows.json and "
         f"{len(scenarios)} scenario folder(s) in {time.perf_counter() - prog.t0:.1f} s"
     )
     return records
@@ -1267,7 +1364,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--integral",
         action="store_true",
-        help="integral action in the RST designs (fixed RST and F-Hybrid: Hr = q - 1)",
+        help="integral action in the RST designs (fixed RST, F-Hybrid, adaptive RST: Hr = q - 1)",
     )
     args = ap.parse_args(argv)
     names = args.scenario or list(DEFAULT_SCENARIOS)

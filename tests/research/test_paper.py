@@ -86,6 +86,31 @@ def test_margins_json_covers_every_scenario_controller_axis(results):
     assert rob["true"]["ms"] != pytest.approx(rob["design"]["ms"], rel=1e-3)
 
 
+def test_windows_give_the_peak_error_per_window_refusals_and_end_margins(results):
+    """Issue 10: is the robust run bounded, does its error shrink? windows.json gives the peak
+    |angle| per 2.5 s window (the second window of the robust run is its disturbance peak),
+    the refused updates and the end-of-run margins against the true plant."""
+    out, _, recs = results
+    wins = json.loads((out / "windows.json").read_text())
+    assert {(w["scenario"], w["controller"]) for w in wins} == {
+        (s, c) for s in ("paper", "realistic", "robust") for c in paper.CONTROLLERS
+    }
+    for w in wins:
+        assert w["window_s"] == 2.5 and all(len(w["peak_deg"][ax]) == 2 for ax in paper.AXES)
+        assert set(w["end_margins_true"]) == set(paper.AXES)
+        if w["controller"] in ("fhybrid", "arst"):
+            assert all(isinstance(w["refused"][ax], int) for ax in paper.AXES)
+        else:
+            assert all(w["refused"][ax] is None for ax in paper.AXES)
+        if w["scenario"] == "robust":
+            for ax in paper.AXES:
+                peak = recs[("robust", w["controller"], ax)]["disturbance_peak"]
+                assert w["peak_deg"][ax][1] == pytest.approx(peak, rel=1e-12)
+        if w["scenario"] == "paper":  # from the initial state
+            assert w["peak_deg"]["phi"][0] == pytest.approx(2.5, abs=0.05)
+    assert "## robust" in (out / "windows.md").read_text()
+
+
 def test_paper_scenario_roll_meets_the_claim(results):
     r = results[2][("paper", "fhybrid", "phi")]
     assert r["settling_s"] <= 1.5 and r["overshoot_pct"] <= 1.0 and r["e_ss"] <= 0.01
