@@ -108,9 +108,9 @@ def roll_step(
     def stream(t: float) -> None:
         v.set_offboard_target(OffboardTarget((target, 0.0, 0.0), thr, (None,) * 3, True, t))
 
-    stream(f.k * v.ts_s)
+    stream(f.flight.time_s)
     assert v.set_mode(FlightMode.OFFBOARD).ok
-    t0 = f.k * v.ts_s
+    t0 = f.flight.time_s
 
     def rec(t: float) -> None:
         stream(t)
@@ -146,7 +146,7 @@ def goto(noise: bool, dist_m: float = 20.0) -> dict:
     f.nav.reposition(
         v, lat_deg=lat, lon_deg=lon, alt_m=math.nan, amsl=True, yaw_rad=math.nan, speed_m_s=math.nan
     )
-    t0 = f.k * v.ts_s
+    t0 = f.flight.time_s
     rows = []
 
     def rec(t: float) -> None:
