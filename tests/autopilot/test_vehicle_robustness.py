@@ -122,7 +122,7 @@ def test_a_tumble_is_detected_and_the_vehicle_levels_out_deterministically():
     def flight():
         v = make_vehicle()
         take_off(v, climb_s=4.0)
-        v.store.set("SIM_DIST_L", 1.0)  # 1 N m about x: far beyond the roll authority
+        v.store.set("SIM_DIST_L", 1.0)  # 1 N m about x (the reach of the airframe: 2.1 N m)
         for _ in range(100):
             run(v, 0.01, sticks(v, 0.5))
             if critical(v):
@@ -135,11 +135,16 @@ def test_a_tumble_is_detected_and_the_vehicle_levels_out_deterministically():
     texts = [t for _, t in events]
     # rolled over, the tilt-compensated collective (hover / cos tilt) is what trips first
     assert texts and texts[0].startswith("loss of control: commands beyond reach")
-    # Since the robust F-Hybrid default and the sim_io seam met on main (issue 9 + 10), the
-    # recovery in this seeded case trips the monitor a second time while righting itself and
-    # ends on the ground, upright and armed (before: one trip, still above 1 m). Not yet
-    # root-caused; reported in the issue note. Every trip must still say what it did.
-    assert len(texts) <= 2
+    # Two trips, and it ends on the ground, upright and armed. Root cause (docs/CONTROL.md, "The
+    # seeded tumble"): not the sim_io seam (issue 9) but the robust F-Hybrid default (issue 10),
+    # the same on a checkout without sim_io. The first trip now comes at 7.40 s with the vehicle
+    # at roll 156 deg and still rolling over at 251 deg/s; the nominal design does not right
+    # that in the 6.4 m it has, and the monitor rightly trips again when the altitude loop asks
+    # 51 N on the ground. The old single trip (7.46 s, roll 66 deg, 5.94 m at the end) came
+    # from plain MIT adapting through the saturated tumble until the roll reversed (-102 deg/s
+    # at its trip); with any one of the three robust layers, or none adapting (the fixed RST:
+    # 178 deg, 380 deg/s at its trip), the vehicle is still rolling over when it trips.
+    assert len(texts) == 2 and texts[1].startswith("loss of control: commands beyond reach")
     for text in texts:
         assert text.startswith("loss of control:") and "nominal design" in text
     assert v.armed and v.mode == FlightMode.ALTCTL and tilt_deg(v) < 2.0
