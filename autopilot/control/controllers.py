@@ -16,10 +16,10 @@ from typing import Protocol
 import numpy as np
 
 from autopilot.control import kernels as K
-from autopilot.control.design import CHANNELS, ControlDesign
+from autopilot.control.design import CHANNELS, ControlDesign, channel_vector
 from autopilot.control.fuzzy import FuzzySurface, load_surface
 from autopilot.control.pid import PIDController
-from autopilot.control.polynomials import zoh_axis_model
+from autopilot.control.polynomials import spectral_radius, zoh_axis_model
 
 DEG = 180.0 / math.pi
 RECENTRE = {"phi": math.inf, "theta": math.inf, "psi": math.pi, "h": 2.0}
@@ -41,15 +41,6 @@ class Controller(Protocol):
     def internals(self) -> dict[str, float]: ...
 
 
-def _vec4(v, what: str) -> np.ndarray:
-    a = np.asarray(v, dtype=float)
-    if a.shape != (4,):
-        raise ValueError(f"{what} must have 4 entries (phi, theta, psi, h), got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{what} must be finite, got {a.tolist()}")
-    return a
-
-
 class _ChannelBank(abc.ABC):
     """What both controllers share: one state row per channel, reset from rest."""
 
@@ -59,8 +50,8 @@ class _ChannelBank(abc.ABC):
     def reset(self, y0, uc0=None) -> None:
         """Start every channel from rest at ``y0`` (histories held at y = y0, u = 0,
         uc = uc0, default 0)."""
-        y0 = _vec4(y0, "y0")
-        uc0 = np.zeros(4) if uc0 is None else _vec4(uc0, "uc0")
+        y0 = channel_vector(y0, "y0")
+        uc0 = np.zeros(4) if uc0 is None else channel_vector(uc0, "uc0")
         for c in range(len(CHANNELS)):
             self.reset_channel(c, float(y0[c]), float(uc0[c]))
 
@@ -90,10 +81,6 @@ def _vertex_plants(design: ControlDesign, ch) -> list[tuple[np.ndarray, np.ndarr
                 continue
             out.append(zoh_axis_model(ch.gain_k * fk, tau * fl, design.ts_s))
     return out
-
-
-def _spectral_radius(A, B, R, S) -> float:
-    return float(np.max(np.abs(np.roots(np.polyadd(np.polymul(A, R), np.polymul(B, S))))))
 
 
 class FHybridController(_ChannelBank):
@@ -160,9 +147,9 @@ class FHybridController(_ChannelBank):
             )
             if design.adapt_robust:
                 kept = []
-                worst = _spectral_radius(ch.A, ch.B, ch.R, ch.S)
+                worst = spectral_radius(ch.A, ch.B, ch.R, ch.S)
                 for A, B in _vertex_plants(design, ch):
-                    rho = _spectral_radius(A, B, ch.R, ch.S)
+                    rho = spectral_radius(A, B, ch.R, ch.S)
                     if rho < 1.0:  # a vertex the nominal design itself loses is not a guard
                         kept.append((A, B))
                         worst = max(worst, rho)

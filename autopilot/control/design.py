@@ -18,6 +18,7 @@ from autopilot.control.polynomials import (
     closed_loop_poles,
     desired_polynomials,
     literal_axis_model,
+    pmul,
     solve_diophantine_fixed,
     zoh_axis_model,
 )
@@ -73,11 +74,11 @@ class ChannelDesign:
     @property
     def Ac(self) -> np.ndarray:
         """Designed characteristic polynomial ``A0 Am`` (deg 5)."""
-        return np.polymul(self.A0, self.Am)
+        return pmul(self.A0, self.Am)
 
     @property
     def T(self) -> np.ndarray:
-        return np.polymul([self.t0, self.t1], self.A0)
+        return pmul([self.t0, self.t1], self.A0)
 
     @property
     def theta(self) -> np.ndarray:
@@ -129,7 +130,7 @@ def design_channel(
         if not (math.isfinite(p0) and p0 > 0.0):
             raise DesignError(f"integral_observer_rad_s must be finite and > 0, got {p0!r}")
         A0 = np.poly([math.exp(-p0 * ts_s)] * 2)
-    R, S, _ = solve_diophantine_fixed(A, B, np.polymul(A0, Am), Hr)
+    R, S, _ = solve_diophantine_fixed(A, B, pmul(A0, Am), Hr)
     b1 = float(np.sum(B))
     if abs(b1) < 1e-300:
         raise DesignError(f"{name}: B(1) = 0, no DC gain to track with")
@@ -346,3 +347,13 @@ class ControlDesign:
 def _finite_positive(name: str, v: float) -> None:
     if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
         raise DesignError(f"{name} must be a finite number > 0, got {v!r}")
+
+
+def channel_vector(v, what: str) -> np.ndarray:
+    """``v`` as the four channels (phi, theta, psi, h), finite; ValueError otherwise."""
+    a = np.asarray(v, dtype=float)
+    if a.shape != (4,):
+        raise ValueError(f"{what} must have 4 entries (phi, theta, psi, h), got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{what} must be finite, got {a.tolist()}")
+    return a
