@@ -360,7 +360,8 @@ def test_robust_projection_protects_every_vertex_plant():
     vertex plant of the uncertainty set decays at least as fast as the nominal design's slowest
     vertex loop; plain MIT on the same run leaves that bound (the audit's robust case: r0, r1,
     s2 pinned on the box, the true loop unstable)."""
-    from autopilot.control.controllers import _spectral_radius, _vertex_plants
+    from autopilot.control.controllers import _vertex_plants
+    from autopilot.control.polynomials import spectral_radius
 
     worst_over = {}
     for robust in (True, False):
@@ -380,7 +381,7 @@ def test_robust_projection_protects_every_vertex_plant():
             th = ctrl.parameters()
             for c, ch in enumerate(d.channels):
                 R, S = np.r_[1.0, th[c, :2]], th[c, 2:5]
-                rho = max(_spectral_radius(A, B, R, S) for A, B in _vertex_plants(d, ch))
+                rho = max(spectral_radius(A, B, R, S) for A, B in _vertex_plants(d, ch))
                 over = max(over, rho - bound[c])
         worst_over[robust] = over
     assert worst_over[True] <= 1e-8
