@@ -137,6 +137,8 @@ def test_confirm_clear_mission(snap_compare, idle_client, size):
     async def ask(pilot) -> None:
         await pilot.press("4")
         await pilot.pause(0.1)
+        await app.workers.wait_for_complete()  # the auto-download ends first (see above)
+        await pilot.pause(0.1)
         app.screen.show_items(load_mission_file(DATA / "square.plan"))
         app.screen.note("4 items")  # fixed text: the auto-download's progress note varies
         await pilot.press("c")
