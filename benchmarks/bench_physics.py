@@ -7,8 +7,8 @@ RK4 reference), batch vehicle-steps/s at several N (the vectorised kernel, media
 repeats), the cost of one Simulation.step(dt=0.01)
 call from Python (what the runtime pays 100 times per simulated second), truth()/sensors()
 cost, and the import + first-step time with a cold and a warm numba cache (subprocesses).
-The JIT is warmed before every timing. Each figure is the best of many short runs, the
-least disturbed by other processes on a shared machine.
+The JIT is warmed before every timing. Each figure is the median of many short runs (never
+the best moment); the load average is printed with them.
 """
 
 from __future__ import annotations
@@ -26,16 +26,6 @@ from simulator import Simulation, hover_trim, load_params
 from simulator.batch import BatchSimulation
 from simulator.kernel import advance
 from simulator.simulation import initial_state
-
-
-def _best(fn, repeats: int) -> float:
-    """Best wall time [s] of repeats calls (the least disturbed by the other engineers' jobs)."""
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def bench_kernel(preset: str, integrator: str, dt: float, n: int, repeats: int) -> float:
@@ -57,7 +47,7 @@ def bench_kernel(preset: str, integrator: str, dt: float, n: int, repeats: int) 
         xx = x0.copy()
         advance(xx, u, pk, dt, n)
 
-    return n / _best(run, repeats)
+    return n / _median(run, repeats)
 
 
 def bench_step_call(n_calls: int, repeats: int) -> tuple[float, float, float]:
@@ -85,9 +75,9 @@ def bench_step_call(n_calls: int, repeats: int) -> tuple[float, float, float]:
             sim.sensors()
 
     return (
-        _best(steps, repeats) / n_calls,
-        _best(truths, repeats) / n_calls,
-        _best(sens, repeats) / n_calls,
+        _median(steps, repeats) / n_calls,
+        _median(truths, repeats) / n_calls,
+        _median(sens, repeats) / n_calls,
     )
 
 
@@ -174,7 +164,12 @@ def main() -> None:
     )
     a = ap.parse_args()
     rep = 8 if a.quick else 30
-    print(f"physics benchmark (one core; best of {rep})")
+    load = (
+        " ".join(open("/proc/loadavg").read().split()[:3])
+        if os.path.exists("/proc/loadavg")
+        else "?"
+    )
+    print(f"physics benchmark (one core; median of {rep}; load average {load})")
     f = bench_kernel("realistic", "fast", 1e-3, 20_000, rep)
     print(
         f"  single vehicle, full BLDC model, fast 1 ms step : {f:12,.0f} steps/s"
