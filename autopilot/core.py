@@ -29,10 +29,16 @@ class FlightMode(Enum):
     AUTO_MISSION = "AUTO.MISSION"
     AUTO_RTL = "AUTO.RTL"
     AUTO_LAND = "AUTO.LAND"
+    ORBIT = "ORBIT"  # PX4's Orbit (POSCTL main mode, ORBIT sub mode), entered by DO_ORBIT
 
     @property
     def label(self) -> str:
         return self.value
+
+    @property
+    def navigated(self) -> bool:
+        """Flown by the navigator on a position estimate (AUTO modes, POSCTL, ORBIT)."""
+        return self in _AUTO or self in (FlightMode.POSCTL, FlightMode.ORBIT)
 
     @property
     def is_auto(self) -> bool:

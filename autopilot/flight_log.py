@@ -52,6 +52,7 @@ NAV_STATE = {
     FlightMode.AUTO_TAKEOFF: 17,
     FlightMode.AUTO_LAND: 18,
     FlightMode.AUTO_READY: 4,
+    FlightMode.ORBIT: 21,
 }
 
 _NAN = math.nan

@@ -50,6 +50,7 @@ PX4_CODE: dict[FlightMode, tuple[int, int]] = {
     FlightMode.AUTO_MISSION: (MainMode.AUTO, AutoSubMode.MISSION),
     FlightMode.AUTO_RTL: (MainMode.AUTO, AutoSubMode.RTL),
     FlightMode.AUTO_LAND: (MainMode.AUTO, AutoSubMode.LAND),
+    FlightMode.ORBIT: (MainMode.POSCTL, 1),  # PX4_CUSTOM_SUB_MODE_POSCTL_ORBIT
 }
 
 #: Every mode the vehicle knows by name (whether or not it can enter it right now), in the

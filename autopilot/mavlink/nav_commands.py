@@ -19,15 +19,23 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from autopilot.core import FlightMode, LandedState, Outcome
+from autopilot.core import FlightMode, LandedState, Outcome, Severity
 from autopilot.mavlink import modes as md
 from autopilot.mavlink.codec import M
-from autopilot.mavlink.commands import ACCEPTED, DENIED, FAILED, Command, Result
+from autopilot.mavlink.commands import ACCEPTED, DENIED, FAILED, UNSUPPORTED, Command, Result
 from autopilot.mavlink.mission import MissionProtocol
 from autopilot.mavlink.standard_modes import StandardModesService
 from autopilot.mavlink.vocabulary import MAV_RESULT
 from autopilot.navigation import mission_items as mi
 from autopilot.navigation.mission_items import MissionStore
+from autopilot.navigation.navigator import (
+    ORBIT_DEFAULT_RADIUS_M,
+    ORBIT_DEFAULT_SPEED_M_S,
+    ORBIT_RADIUS_MAX_M,
+    ORBIT_RADIUS_MIN_M,
+    ORBIT_YAW_CENTRE,
+    Orbit,
+)
 from autopilot.navigation.vehicle_navigator import VehicleNavigator
 
 _AMSL_FRAMES = {M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT}
@@ -111,6 +119,8 @@ class NavCommands:
         commands.register(M.MAV_CMD_MISSION_START, self.mission_start)
         commands.register(M.MAV_CMD_DO_SET_MISSION_CURRENT, self.set_mission_current)
         commands.register(M.MAV_CMD_DO_PAUSE_CONTINUE, self.pause_continue)
+        commands.register(M.MAV_CMD_DO_ORBIT, self.orbit)
+        commands.register(M.MAV_CMD_DO_LAND_START, self.land_start)
         self._set_mode = commands.handlers.get(M.MAV_CMD_DO_SET_MODE)
         commands.register(M.MAV_CMD_DO_SET_MODE, self.set_mode)
 
@@ -192,6 +202,121 @@ class NavCommands:
         )
         nav = self.navigator
         return _result(v.nav_command(FlightMode.AUTO_LOITER, lambda s: nav.reposition(s, **target)))
+
+    def orbit(self, cmd: Command, peer: Any) -> Result:
+        """DO_ORBIT (34), PX4's reading: p1 radius m (> 0 clockwise, < 0 counter-clockwise),
+        p2 tangential speed m/s, p3 ORBIT_YAW_BEHAVIOUR, p4 number of orbits (not used: the
+        orbit lasts until the mode changes), centre lat/lon (COMMAND_INT degE7, COMMAND_LONG
+        degrees) and altitude (AMSL in every frame, as PX4 reads it). NaN (COMMAND_INT:
+        INT32_MAX for x/y) = the current orbit's value when already orbiting, else the default:
+        10 m clockwise, 1 m/s, face the centre, the vehicle's position and altitude."""
+        v = self.vehicle
+        if not v.armed or v.landed_state == LandedState.ON_GROUND:
+            return Result(DENIED, text="orbit refused: take off first")
+        cur = self.navigator.nav.current_orbit
+        radius = cmd.p(1) if cmd.given(1) else (cur.radius_m if cur else ORBIT_DEFAULT_RADIUS_M)
+        if not ORBIT_RADIUS_MIN_M <= abs(radius) <= ORBIT_RADIUS_MAX_M:
+            return Result(
+                DENIED,
+                text=f"orbit refused: radius {radius:g} m (|radius| must be "
+                f"{ORBIT_RADIUS_MIN_M:g}..{ORBIT_RADIUS_MAX_M:g} m; its sign is the direction)",
+            )
+        speed = cmd.p(2) if cmd.given(2) else (cur.speed_m_s if cur else ORBIT_DEFAULT_SPEED_M_S)
+        vmax = self.navigator.params["MPC_XY_VEL_MAX"]
+        acc = self.navigator.params["MPC_ACC_HOR"]
+        if not 0.0 < speed <= vmax:
+            return Result(
+                DENIED, text=f"orbit refused: speed {speed:g} m/s (0 < speed <= MPC_XY_VEL_MAX)"
+            )
+        if speed * speed / abs(radius) > acc:
+            return Result(
+                DENIED,
+                text=f"orbit refused: {speed:g} m/s on {abs(radius):g} m needs "
+                f"{speed * speed / abs(radius):.1f} m/s^2 (MPC_ACC_HOR {acc:g})",
+            )
+        yaw_mode = ORBIT_YAW_CENTRE
+        if cmd.given(3):
+            ym = cmd.whole(3, 0, 5)
+            if ym is None:
+                return Result(DENIED, text=f"orbit refused: yaw behaviour {cmd.p(3):g}")
+            if ym == 4:
+                return Result(
+                    UNSUPPORTED, text="orbit: RC-controlled yaw (4) needs an RC; not supported"
+                )
+            yaw_mode = (cur.yaw_behaviour if cur else ORBIT_YAW_CENTRE) if ym == 5 else ym
+        if cmd.is_int:
+            unset = INT32_MAX in (cmd.x, cmd.y) or (cmd.x == 0 and cmd.y == 0)
+            lat = math.nan if unset else cmd.x * 1e-7
+            lon = math.nan if unset else cmd.y * 1e-7
+            if cmd.frame not in _AMSL_FRAMES | {
+                M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            }:
+                return Result(DENIED, text=f"orbit refused: frame {cmd.frame} (global frames only)")
+        else:
+            lat, lon = cmd.p(5), cmd.p(6)
+        if math.isfinite(lat) != math.isfinite(lon):
+            return Result(DENIED, text="orbit refused: give both latitude and longitude")
+        if math.isfinite(lat) and not (abs(lat) <= 90.0 and abs(lon) <= 180.0):
+            return Result(DENIED, text="orbit refused: centre coordinates out of range")
+        est = v.est
+        if math.isfinite(lat):
+            n, e, _ = v.home.geodetic_to_ned(lat, lon, v.home.alt_amsl_m)
+            if math.hypot(n - est.position_ned_m[0], e - est.position_ned_m[1]) > 10_000.0:
+                return Result(DENIED, text="orbit refused: centre more than 10 km away")
+        elif cur is not None:
+            n, e = cur.north_m, cur.east_m
+        else:
+            n, e = float(est.position_ned_m[0]), float(est.position_ned_m[1])
+        alt = cmd.p(7)
+        if math.isfinite(alt):
+            # AMSL in every frame, as PX4 reads it: MAVSDK's do_orbit sends the absolute
+            # altitude in a COMMAND_INT framed GLOBAL_RELATIVE_ALT_INT.
+            rel = alt - v.home.alt_amsl_m
+            if not 1.0 <= rel <= 1000.0:
+                return Result(DENIED, text=f"orbit refused: altitude {rel:.1f} m above home")
+        else:
+            rel = cur.alt_m if cur is not None else -float(est.position_ned_m[2])
+        orbit = Orbit(
+            float(n),
+            float(e),
+            float(rel),
+            float(radius),
+            float(speed),
+            yaw_mode,
+            float(est.euler_rad[2]),
+        )
+        nav = self.navigator
+        nav.orbit_pending = orbit
+        try:
+            res = v.nav_command(FlightMode.ORBIT, lambda s: nav.orbit(s, orbit))
+        finally:
+            nav.orbit_pending = None
+        if res.ok:
+            turn = "clockwise" if radius > 0 else "counter-clockwise"
+            v.notify(Severity.INFO, f"Orbit: {abs(radius):g} m {turn} at {speed:g} m/s")
+        return _result(res)
+
+    def land_start(self, cmd: Command, peer: Any) -> Result:
+        """DO_LAND_START (189; MAVProxy's ``land``): fly the mission's landing sequence, from
+        its first DO_LAND_START item, in AUTO.MISSION. PX4 ACKs ACCEPTED and only warns when
+        the mission has none; here that is DENIED with the reason (nothing changes)."""
+        v = self.vehicle
+        store: MissionStore = self.navigator.mission
+        seq = mi.land_start_index(store.items)
+        if seq is None:
+            why = "no mission uploaded" if not store.items else "the mission has no DO_LAND_START"
+            return Result(DENIED, text=f"landing sequence refused: {why}")
+        if not v.armed or v.landed_state == LandedState.ON_GROUND:
+            return Result(DENIED, text="landing sequence refused: on the ground")
+        why = self.navigator.can_enter(FlightMode.AUTO_MISSION, v.nav_status())
+        if why:
+            return Result(DENIED, text=f"landing sequence refused: {why}")
+        store.set_current(seq)
+        res = v.set_mode(FlightMode.AUTO_MISSION)
+        if res.ok:
+            v.notify(Severity.INFO, f"Landing sequence: mission item {seq} (DO_LAND_START)")
+        return _result(res)
 
     def change_speed(self, cmd: Command, peer: Any) -> Result:
         speed = cmd.p(2)

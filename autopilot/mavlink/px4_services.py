@@ -76,6 +76,8 @@ class Px4Services:
         tel = rt.telemetry
         tel.add_stream(M.MAVLINK_MSG_ID_HIGHRES_IMU, lambda: [self.highres_imu()], "TEL_IMU_HZ")
         tel.add_stream(M.MAVLINK_MSG_ID_SCALED_IMU, lambda: [self.scaled_imu()], "TEL_IMU_HZ")
+        # while orbiting (DO_ORBIT), as PX4 streams it
+        tel.add_stream(M.MAVLINK_MSG_ID_ORBIT_EXECUTION_STATUS, self.orbit_status, default_hz=5.0)
         from autopilot.failure_injection import FailureInjector
 
         self.failures = FailureInjector(rt.sim, rt.store, seed=cfg.seed)
@@ -241,6 +243,27 @@ class Px4Services:
 
     def _can_erase(self) -> str | None:
         return "a flight log is being written (disarm first)" if self.logger.current else None
+
+    # -- orbit ---------------------------------------------------------------------------------
+    def orbit_status(self) -> list:
+        """ORBIT_EXECUTION_STATUS of the circle being flown (nothing when not orbiting):
+        signed radius, centre in degE7, altitude AMSL (frame GLOBAL)."""
+        nav = getattr(getattr(self.rt, "navigator", None), "nav", None)
+        o = nav.current_orbit if nav is not None else None
+        if o is None:
+            return []
+        home = self.rt.vehicle.home
+        lat, lon, alt = home.ned_to_geodetic(o.north_m, o.east_m, -o.alt_m)
+        return [
+            M.MAVLink_orbit_execution_status_message(
+                self._boot_us(),
+                o.radius_m,
+                M.MAV_FRAME_GLOBAL,
+                round(lat * 1e7),
+                round(lon * 1e7),
+                alt,
+            )
+        ]
 
     # -- IMU -----------------------------------------------------------------------------------
     def _boot_us(self) -> int:

@@ -36,6 +36,7 @@ STANDARD_MODE_OF: dict[FlightMode, int] = {
     FlightMode.AUTO_MISSION: M.MAV_STANDARD_MODE_MISSION,
     FlightMode.AUTO_LAND: M.MAV_STANDARD_MODE_LAND,
     FlightMode.AUTO_TAKEOFF: M.MAV_STANDARD_MODE_TAKEOFF,
+    FlightMode.ORBIT: M.MAV_STANDARD_MODE_ORBIT,
 }
 
 #: The names PX4 gives its modes in AVAILABLE_MODES (QGC shows these for non-standard modes).
@@ -50,10 +51,11 @@ DISPLAY_NAME: dict[FlightMode, str] = {
     FlightMode.AUTO_MISSION: "Mission",
     FlightMode.AUTO_RTL: "Return",
     FlightMode.AUTO_LAND: "Land",
+    FlightMode.ORBIT: "Orbit",
 }
 
 #: Modes a user cannot select directly (entered by a command or by the vehicle itself).
-NOT_USER_SELECTABLE: frozenset[FlightMode] = frozenset({FlightMode.AUTO_TAKEOFF})
+NOT_USER_SELECTABLE: frozenset[FlightMode] = frozenset({FlightMode.AUTO_TAKEOFF, FlightMode.ORBIT})
 ADVANCED: frozenset[FlightMode] = frozenset({FlightMode.OFFBOARD})
 
 

@@ -27,6 +27,7 @@ NAV_TAKEOFF = 22
 NAV_DELAY = 93
 DO_JUMP = 177
 DO_CHANGE_SPEED = 178
+DO_LAND_START = 189  # marks where the landing sequence starts (DO_LAND_START command jumps there)
 
 SUPPORTED_COMMANDS: frozenset[int] = frozenset(
     {
@@ -39,6 +40,7 @@ SUPPORTED_COMMANDS: frozenset[int] = frozenset(
         NAV_DELAY,
         DO_JUMP,
         DO_CHANGE_SPEED,
+        DO_LAND_START,
     }
 )
 #: Items that carry a position (x, y, z are lat, lon, alt).
@@ -140,6 +142,10 @@ def validate_item(item: MissionItem, count: int) -> int:
         return MISSION_UNSUPPORTED
     positional = item.command in POSITIONAL_COMMANDS
     frames = POSITION_FRAMES if positional else NON_POSITION_FRAMES
+    if item.command == DO_LAND_START:
+        # A marker: QGC sends it in a global frame with (or without) a position, MAVProxy's
+        # `wp add_dls` in MISSION. Its position is not flown.
+        frames = POSITION_FRAMES | NON_POSITION_FRAMES
     if item.frame not in frames:
         return MISSION_UNSUPPORTED_FRAME
     for v in (item.param1, item.param2, item.param3, item.param4, item.z):
@@ -184,6 +190,14 @@ def validate_item(item: MissionItem, count: int) -> int:
         if not _finite(item.z):
             return MISSION_INVALID_PARAM7
     return MISSION_ACCEPTED
+
+
+def land_start_index(items) -> int | None:
+    """The first DO_LAND_START of a mission (where its landing sequence starts), or None."""
+    for it in items:
+        if it.command == DO_LAND_START:
+            return it.seq
+    return None
 
 
 def validate_mission(items: list[MissionItem]) -> tuple[int, int]:

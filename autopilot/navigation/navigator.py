@@ -42,8 +42,30 @@ NAV_MODES: frozenset[FlightMode] = frozenset(
         FlightMode.AUTO_RTL,
         FlightMode.AUTO_LAND,
         FlightMode.POSCTL,
+        FlightMode.ORBIT,
     }
 )
+
+#: ORBIT_YAW_BEHAVIOUR values the orbit flies (4, RC controlled, needs sticks it has not got).
+ORBIT_YAW_CENTRE, ORBIT_YAW_INITIAL, ORBIT_YAW_UNCONTROLLED, ORBIT_YAW_TANGENT = 0, 1, 2, 3
+ORBIT_RADIUS_MIN_M, ORBIT_RADIUS_MAX_M = 1.0, 1000.0  # PX4: 1 m .. MC_ORBIT_RAD_MAX (1000 m)
+ORBIT_DEFAULT_RADIUS_M, ORBIT_DEFAULT_SPEED_M_S = 10.0, 1.0
+_ORBIT_LEAD_S = 0.5  # lag of the guided velocity behind its command (see _orbit_target)
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """A circle to fly: centre (local NED from home), altitude above home, signed radius
+    (> 0 clockwise seen from above, < 0 counter-clockwise), tangential speed, yaw behaviour
+    (ORBIT_YAW_*) and the heading held by ORBIT_YAW_INITIAL."""
+
+    north_m: float
+    east_m: float
+    alt_m: float
+    radius_m: float
+    speed_m_s: float
+    yaw_behaviour: int = ORBIT_YAW_CENTRE
+    initial_yaw_rad: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -97,6 +119,7 @@ class _Act:
     duration_s: float = 0.0
     started_s: float | None = None
     arrived: bool = False
+    orbit: Orbit | None = None
 
 
 @dataclass(frozen=True)
@@ -257,6 +280,19 @@ class Navigator:
         speed = speed_m_s if math.isfinite(speed_m_s) and speed_m_s > 0 else None
         self.reposition(n, e, alt, yaw, speed)
 
+    def orbit(self, orbit: Orbit) -> None:
+        """DO_ORBIT: fly the circle until the mode changes (ORBIT; the caller checked it)."""
+        self.mode = FlightMode.ORBIT
+        self._plan = [_Act("orbit", orbit.north_m, orbit.east_m, orbit.alt_m, orbit=orbit)]
+        self.store.mission_mode = 0
+
+    @property
+    def current_orbit(self) -> Orbit | None:
+        """The circle being flown (ORBIT_EXECUTION_STATUS), or None."""
+        if self.mode != FlightMode.ORBIT or not self._plan or self._plan[0].kind != "orbit":
+            return None
+        return self._plan[0].orbit
+
     def change_speed(self, speed_m_s: float) -> bool:
         """DO_CHANGE_SPEED: new horizontal speed (-1 = back to cruise); False if invalid."""
         if speed_m_s == -1.0:
@@ -397,6 +433,8 @@ class Navigator:
             if arrived and act.yaw_rad is None:
                 act.yaw_rad = state.euler_rad[2]
             return tgt, arrived
+        if act.kind == "orbit":
+            return self._orbit_target(act.orbit, state), False
         if act.kind == "wait":
             tgt = GuidanceTarget(act.north_m, act.east_m, altitude_m=act.alt_m, yaw_rad=act.yaw_rad)
             return tgt, now_s - act.started_s >= act.duration_s
@@ -407,6 +445,41 @@ class Navigator:
             tgt = GuidanceTarget(act.north_m, act.east_m, climb_m_s=climb, yaw_rad=act.yaw_rad)
             return tgt, False
         raise ValueError(f"unknown activity {act.kind!r}")
+
+    def _orbit_target(self, o: Orbit, state: NavState) -> GuidanceTarget:
+        """Velocity along the circle plus a radial correction onto it (PX4's orbit flight task:
+        a vehicle off the circle first flies to it, radially, at the cruise speed)."""
+        rn, re_ = state.position_ned_m[0] - o.north_m, state.position_ned_m[1] - o.east_m
+        d = math.hypot(rn, re_)
+        if d > 0.1:
+            un, ue = rn / d, re_ / d
+        else:  # on the centre: leave along the heading
+            un, ue = math.cos(state.euler_rad[2]), math.sin(state.euler_rad[2])
+        sgn = 1.0 if o.radius_m > 0 else -1.0
+        tn, te = -ue * sgn, un * sgn  # clockwise (seen from above, north up) for a radius > 0
+        err = d - abs(o.radius_m)
+        approach = max(self.speed_m_s, o.speed_m_s)
+        # Tangential speed in full within 1 m of the circle, none beyond 5 m (approach first).
+        v_tan = o.speed_m_s * max(0.0, min(1.0, 1.0 - (abs(err) - 1.0) / 4.0))
+        # Radial: P onto the circle, plus the lead the turn needs: the velocity the guidance
+        # flies lags the command's direction by ~0.5 s of its turn rate v / R, which left the
+        # vehicle 0.6 m outside a 3 m/s, 8 m circle.
+        v_rad = -max(
+            -approach, min(approach, 1.0 * err + _ORBIT_LEAD_S * v_tan**2 / abs(o.radius_m))
+        )
+        vn, ve = tn * v_tan + un * v_rad, te * v_tan + ue * v_rad
+        # The heading of the centre-facing and tangent behaviours turns at v / R: aim it the
+        # same lead ahead, or the yaw loop trails it by ~10 deg.
+        lead = sgn * _ORBIT_LEAD_S * v_tan / abs(o.radius_m)
+        if o.yaw_behaviour == ORBIT_YAW_CENTRE:
+            yaw = wrap_pi(math.atan2(-re_, -rn) + lead) if d > 0.5 else None
+        elif o.yaw_behaviour == ORBIT_YAW_INITIAL:
+            yaw = o.initial_yaw_rad
+        elif o.yaw_behaviour == ORBIT_YAW_TANGENT:
+            yaw = wrap_pi(math.atan2(te, tn) + lead)
+        else:
+            yaw = None  # uncontrolled: the yaw reference stays where it is
+        return GuidanceTarget(velocity_ne_m_s=(vn, ve), altitude_m=o.alt_m, yaw_rad=yaw)
 
     def _hold_target(self, state: NavState) -> GuidanceTarget:
         if self._hold is None:
@@ -459,6 +532,8 @@ class Navigator:
             return plan
         if cmd == mi.NAV_RETURN_TO_LAUNCH:
             return self._rtl_plan(state)
+        if cmd == mi.DO_LAND_START:
+            return []  # a marker: the landing sequence follows it
         if cmd == mi.DO_CHANGE_SPEED:
             if item.param2 > 0 or item.param2 == -1.0:
                 self.change_speed(item.param2)
@@ -514,7 +589,7 @@ class Navigator:
 
     def _finish_item(self, seq: int) -> None:
         item = self.store.items[seq]
-        if item.command not in (mi.DO_CHANGE_SPEED, mi.DO_JUMP):
+        if item.command not in (mi.DO_CHANGE_SPEED, mi.DO_JUMP, mi.DO_LAND_START):
             self.store.reached.append(seq)
         self.store.current = seq + 1
 
@@ -603,5 +678,6 @@ __all__ = [
     "NavOutput",
     "NavParams",
     "Navigator",
+    "Orbit",
     "Sticks",
 ]

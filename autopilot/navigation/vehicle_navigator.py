@@ -23,7 +23,7 @@ from autopilot.core import FlightMode, LandedState
 from autopilot.failsafe import FailsafeInputs, FailsafeMonitor
 from autopilot.geo import Home
 from autopilot.navigation.mission_items import MissionStore
-from autopilot.navigation.navigator import NAV_MODES, Navigator, NavParams, Sticks
+from autopilot.navigation.navigator import NAV_MODES, Navigator, NavParams, Orbit, Sticks
 from autopilot.navigation.params import register_params
 from autopilot.navigation.seam import NOTHING, ModeRequest, NavOutput, VehicleStatus
 from autopilot.parameters import ParamStore
@@ -70,6 +70,8 @@ class VehicleNavigator:
         self.failsafes = FailsafeMonitor(params.get)
         self._target: GuidanceTarget | None = None
         self._guidance_fresh = True  # reset guidance before the next target is flown
+        # the DO_ORBIT being accepted: ORBIT is entered by that command only, as in PX4
+        self.orbit_pending: Orbit | None = None
         for prefix in _PARAM_PREFIXES:
             params.on_change(prefix, lambda name, value: self._params_changed())
 
@@ -89,6 +91,10 @@ class VehicleNavigator:
             return "no position estimate (GPS)"
         if mode == FlightMode.AUTO_MISSION and not self.mission.items:
             return "no mission uploaded"
+        if mode == FlightMode.ORBIT and self.orbit_pending is None:
+            return "Orbit is entered with MAV_CMD_DO_ORBIT (it needs a centre and a radius)"
+        if mode == FlightMode.ORBIT and status.landed_state == ON_GROUND:
+            return "take off first"
         return None
 
     def enter(self, mode: FlightMode, status: VehicleStatus) -> NavOutput:
@@ -141,6 +147,12 @@ class VehicleNavigator:
     def reposition(self, status: VehicleStatus, **kw: float | bool) -> NavOutput:
         """DO_REPOSITION in geodetic form (see ``Navigator.reposition_global``), in AUTO.LOITER."""
         self.nav.reposition_global(**kw)  # type: ignore[arg-type]
+        return self._step_nav(status)
+
+    def orbit(self, status: VehicleStatus, orbit: Orbit) -> NavOutput:
+        """DO_ORBIT in ORBIT: fly ``orbit`` (the command handler set ``orbit_pending`` so that
+        ORBIT could be entered)."""
+        self.nav.orbit(orbit)
         return self._step_nav(status)
 
     def hold_here(self, status: VehicleStatus) -> NavOutput:

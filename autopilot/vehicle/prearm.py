@@ -36,7 +36,7 @@ def prearm_failures(x: PrearmInputs, s: Mapping[str, float]) -> list[str]:
         why.append(f"tilt above COM_ARM_TILT {s['COM_ARM_TILT']:g} deg")
     if x.battery_remaining < s["BAT_ARM_MIN"]:
         why.append(f"battery {x.battery_remaining * 100:.0f}% below BAT_ARM_MIN")
-    needs_pos = x.mode.is_auto or x.mode == FlightMode.POSCTL
+    needs_pos = x.mode.navigated
     if needs_pos and not x.position_valid:
         why.append(f"{x.mode.label} needs a GPS position")
     if x.mode == FlightMode.OFFBOARD and not x.offboard_fresh:

@@ -449,7 +449,7 @@ class Vehicle:
         if mode in UNSUPPORTED_MODES:
             return Outcome(ResultCode.UNSUPPORTED, f"{mode.label} is not supported")
         nav = self.navigator
-        if mode.is_auto or mode == FlightMode.POSCTL:
+        if mode.navigated:
             if nav is None or not nav.handles(mode):
                 return Outcome(ResultCode.UNSUPPORTED, f"{mode.label} not available (no navigator)")
             why = nav.can_enter(mode, self.nav_status())

@@ -69,7 +69,12 @@ def test_available_modes_table_is_complete_and_px4_encoded():
     assert by_name["Offboard"].custom_mode == 6 << 16
     assert by_name["Takeoff"].properties & M.MAV_MODE_PROPERTY_NOT_USER_SELECTABLE
     assert mode_for_standard(M.MAV_STANDARD_MODE_MISSION) == FlightMode.AUTO_MISSION
-    assert mode_for_standard(M.MAV_STANDARD_MODE_ORBIT) is None
+    # Orbit (issue 14): PX4's POSCTL main mode with the ORBIT sub mode, entered by DO_ORBIT only
+    assert by_name["Orbit"].standard_mode == M.MAV_STANDARD_MODE_ORBIT
+    assert by_name["Orbit"].custom_mode == (3 << 16) | (1 << 24)
+    assert by_name["Orbit"].properties & M.MAV_MODE_PROPERTY_NOT_USER_SELECTABLE
+    assert mode_for_standard(M.MAV_STANDARD_MODE_ORBIT) == FlightMode.ORBIT
+    assert mode_for_standard(M.MAV_STANDARD_MODE_CRUISE) is None
 
 
 def test_request_all_modes_sends_every_one_after_the_ack():
