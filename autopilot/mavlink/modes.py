@@ -85,9 +85,11 @@ def px4_code(mode: FlightMode) -> tuple[int, int]:
 def mode_from_px4(main: int, sub: int = 0) -> FlightMode | None:
     """The mode for a PX4 (main, sub) pair, or None if there is no such mode.
 
-    A non-AUTO main mode ignores ``sub`` (MAVSDK sends 0, others may send anything); AUTO with
-    sub 0 is not a mode.
+    A non-AUTO main mode ignores ``sub`` (MAVSDK sends 0, others may send anything), except
+    POSCTL's ORBIT sub mode (1); AUTO with sub 0 is not a mode.
     """
+    if main == MainMode.POSCTL and sub == 1:
+        return FlightMode.ORBIT  # PX4_CUSTOM_SUB_MODE_POSCTL_ORBIT
     if main != MainMode.AUTO:
         sub = 0
     return _BY_CODE.get((int(main), int(sub)))

@@ -121,5 +121,6 @@ def test_current_mode_streams_on_change_and_set_standard_mode_works():
     current = [m for m, _ in router.sent if getattr(m, "get_type", lambda: "")() == "CURRENT_MODE"]
     assert current[-1].standard_mode == M.MAV_STANDARD_MODE_MISSION
     assert current[-1].custom_mode == md.custom_mode(FlightMode.AUTO_MISSION)
-    bad = Command(DO_SET_STANDARD_MODE, (float(M.MAV_STANDARD_MODE_ORBIT),) + (NAN,) * 6)
+    # a standard mode with no mode of ours (ORBIT has one since issue 14: PX4's Orbit)
+    bad = Command(DO_SET_STANDARD_MODE, (float(M.MAV_STANDARD_MODE_CRUISE),) + (NAN,) * 6)
     assert commands.execute(bad, Peer()).result == DENIED

@@ -23,5 +23,7 @@ def test_mavsdk_and_pymavlink_decode_our_heartbeat_the_same_way():
 
     for m in md.ALL_MODES:
         name = mavutil.interpret_px4_mode(0, md.custom_mode(m))
-        # pymavlink names AUTO modes without the AUTO. prefix
-        assert name == m.label.replace("AUTO.", ""), (m.label, name)
+        # pymavlink names AUTO modes without the AUTO. prefix; it has no name for PX4's
+        # POSCTL ORBIT sub mode and shows it as POSCTL
+        want = "POSCTL" if m == FlightMode.ORBIT else m.label.replace("AUTO.", "")
+        assert name == want, (m.label, name)
