@@ -369,6 +369,14 @@ class Runtime:
         if hasattr(self, "scheduler"):
             self.scheduler.stop()
 
+    #: Set by PREFLIGHT_REBOOT_SHUTDOWN (issue 14): main_loop builds the vehicle again.
+    reboot_requested = False
+
+    def reboot(self) -> None:
+        """End this run after the current tick and start a fresh one (a reboot)."""
+        self.reboot_requested = True
+        self.stop()
+
     def close(self) -> None:
         """Flush parameters and the tlog, close links. Safe to call twice."""
         if self.params is not None:
@@ -403,24 +411,36 @@ def main_loop(cfg: Config) -> int:
     import signal
 
     configure_console(cfg.quiet)
-    try:
-        rt = Runtime(cfg)
-    except StartupError as exc:
-        print(f"trirotor-sitl: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        return 130  # Ctrl-C while starting: nothing to flush yet
+    current: list[Runtime] = []
+    stopped = False
 
     def on_signal(signum, frame):
-        rt.stop()
+        nonlocal stopped
+        stopped = True
+        if current:
+            current[0].stop()
 
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
-    try:
-        rt.run()
-    finally:
-        rt.close()
-    return 0
+    while True:
+        # A reboot (PREFLIGHT_REBOOT_SHUTDOWN) closes everything and builds it again from the
+        # same configuration: parameters re-read from --params, fresh state, time from 0.
+        try:
+            rt = Runtime(cfg)
+        except StartupError as exc:
+            print(f"trirotor-sitl: {exc}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            return 130  # Ctrl-C while starting: nothing to flush yet
+        current[:] = [rt]
+        try:
+            if not stopped:
+                rt.run()
+        finally:
+            rt.close()
+        if stopped or not rt.reboot_requested:
+            return 0
+        console.info("rebooting")
 
 
 __all__ = ["Path", "Runtime", "StartupError", "main_loop"]

@@ -84,6 +84,7 @@ class Px4Services:
         self.failures.install()
         rt.commands.register(M.MAV_CMD_INJECT_FAILURE, self._cmd_inject_failure)
         rt.commands.register(M.MAV_CMD_PREFLIGHT_STORAGE, self._cmd_storage)
+        rt.commands.register(M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, self._cmd_reboot)
         # OFFBOARD by position / velocity / acceleration
         from autopilot.mavlink.offboard_position import PositionTargetService
         from autopilot.offboard_position import OffboardGuidance
@@ -160,6 +161,31 @@ class Px4Services:
             self.rt.notify(Severity.WARNING, text)  # every client and the log see it
             return Result(result)
         return Result(result, text=text)
+
+    def _cmd_reboot(self, cmd: Command, peer) -> Result:
+        """PREFLIGHT_REBOOT_SHUTDOWN as PX4 answers it: p1 0 nothing for the autopilot
+        (ACCEPTED), 1 reboot, 2 shutdown (the process exits, as PX4 SITL does), 3 reboot into
+        the bootloader (UNSUPPORTED: none in SITL); 1-3 DENIED while armed; p2 1-3 asks an
+        onboard computer, which this vehicle has not (UNSUPPORTED)."""
+        p1 = cmd.whole(1, 0, 3) if cmd.given(1) else 0
+        if p1 is None:
+            return Result(DENIED, text=f"reboot/shutdown: param1 {cmd.p(1):g} is not 0..3")
+        if p1 == 0:
+            if cmd.given(2) and cmd.p(2) in (1.0, 2.0, 3.0):
+                return Result(UNSUPPORTED, text="reboot/shutdown: no onboard computer")
+            return Result(ACCEPTED)
+        if p1 == 3:
+            return Result(UNSUPPORTED, text="reboot to bootloader: no bootloader in SITL")
+        if self.rt.vehicle.armed:
+            what = "reboot" if p1 == 1 else "shutdown"
+            return Result(DENIED, text=f"{what} refused: disarm first")
+        if p1 == 1:
+            self.rt.notify(Severity.WARNING, "Rebooting")
+            self.rt.reboot()
+        else:
+            self.rt.notify(Severity.WARNING, "Shutting down")
+            self.rt.stop()
+        return Result(ACCEPTED)
 
     def _cmd_storage(self, cmd: Command, peer) -> Result:
         """PREFLIGHT_STORAGE p1: 0 read the --params file again, 1 write it now, 2 / 4 reset

@@ -97,6 +97,9 @@ def test_do_land_start_from_pymavlink_and_mavproxy_land(sitl_factory, tmp_path):
         item(mav, 5, 21, 0.0, 15.0, 0.0),
     ]
     upload(gcs, mission)
+    # MAVProxy up before the flight (its start-up takes long on a loaded machine)
+    child = mavproxy(sitl.api_port, tmp_path)
+    child.expect(r"Received \d+ parameters", timeout=120)
     # on the ground it is refused too (a landing sequence is flown from the air)
     result, text = ack_and_text(gcs, DO_LAND_START)
     assert result == mav.MAV_RESULT_DENIED and "on the ground" in text
@@ -112,7 +115,6 @@ def test_do_land_start_from_pymavlink_and_mavproxy_land(sitl_factory, tmp_path):
     )
 
     # MAVProxy's `land` sends DO_LAND_START (target component 0, params 0)
-    child = mavproxy(sitl.api_port, tmp_path)
     try:
         child.sendline("land")
         child.expect("Got COMMAND_ACK: DO_LAND_START: ACCEPTED", timeout=30)

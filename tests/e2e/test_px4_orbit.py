@@ -35,13 +35,12 @@ def refused(conn, *params, cmd: int = DO_ORBIT) -> tuple[int, str]:
     while time.monotonic() < end:
         msg = conn.recv_match(type=["COMMAND_ACK", "STATUSTEXT"], blocking=True, timeout=0.2)
         if msg is None:
-            if result is not None and texts:
-                break
             continue
         if msg.get_type() == "STATUSTEXT":
             texts.append(msg.text)
-        elif msg.command == cmd:
+        elif msg.command == cmd and result is None:
             result = msg.result
+            end = min(end, time.monotonic() + 0.5)  # its STATUSTEXT goes out with it
     assert result is not None, f"no COMMAND_ACK for {cmd}"
     return result, "".join(texts)  # a long text comes in 50-character chunks
 

@@ -70,6 +70,7 @@ def fly_square(speed_m_s: float | None) -> tuple[float, list[int]]:
 @pytest.mark.parametrize(("speed", "limit"), [(None, 5.0), (4.0, 4.0)])
 def test_square_mission_peak_speed_within_5_percent(speed, limit):
     peak, reached = fly_square(speed)
+    print(f"square mission at {limit:g} m/s: peak true ground speed {peak:.2f} m/s")
     assert len(reached) >= 10  # takeoff, 8 waypoints, land (+ DO_CHANGE_SPEED, not reported)
     assert peak <= 1.05 * limit, f"peak ground speed {peak:.2f} m/s at limit {limit} m/s"
     assert peak >= 0.9 * limit, f"the vehicle never got near {limit} m/s (peak {peak:.2f})"
