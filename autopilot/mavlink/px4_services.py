@@ -76,12 +76,15 @@ class Px4Services:
         tel = rt.telemetry
         tel.add_stream(M.MAVLINK_MSG_ID_HIGHRES_IMU, lambda: [self.highres_imu()], "TEL_IMU_HZ")
         tel.add_stream(M.MAVLINK_MSG_ID_SCALED_IMU, lambda: [self.scaled_imu()], "TEL_IMU_HZ")
+        # while orbiting (DO_ORBIT), as PX4 streams it
+        tel.add_stream(M.MAVLINK_MSG_ID_ORBIT_EXECUTION_STATUS, self.orbit_status, default_hz=5.0)
         from autopilot.failure_injection import FailureInjector
 
         self.failures = FailureInjector(rt.sim, rt.store, seed=cfg.seed)
         self.failures.install()
         rt.commands.register(M.MAV_CMD_INJECT_FAILURE, self._cmd_inject_failure)
         rt.commands.register(M.MAV_CMD_PREFLIGHT_STORAGE, self._cmd_storage)
+        rt.commands.register(M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, self._cmd_reboot)
         # OFFBOARD by position / velocity / acceleration
         from autopilot.mavlink.offboard_position import PositionTargetService
         from autopilot.offboard_position import OffboardGuidance
@@ -158,6 +161,31 @@ class Px4Services:
             self.rt.notify(Severity.WARNING, text)  # every client and the log see it
             return Result(result)
         return Result(result, text=text)
+
+    def _cmd_reboot(self, cmd: Command, peer) -> Result:
+        """PREFLIGHT_REBOOT_SHUTDOWN as PX4 answers it: p1 0 nothing for the autopilot
+        (ACCEPTED), 1 reboot, 2 shutdown (the process exits, as PX4 SITL does), 3 reboot into
+        the bootloader (UNSUPPORTED: none in SITL); 1-3 DENIED while armed; p2 1-3 asks an
+        onboard computer, which this vehicle has not (UNSUPPORTED)."""
+        p1 = cmd.whole(1, 0, 3) if cmd.given(1) else 0
+        if p1 is None:
+            return Result(DENIED, text=f"reboot/shutdown: param1 {cmd.p(1):g} is not 0..3")
+        if p1 == 0:
+            if cmd.given(2) and cmd.p(2) in (1.0, 2.0, 3.0):
+                return Result(UNSUPPORTED, text="reboot/shutdown: no onboard computer")
+            return Result(ACCEPTED)
+        if p1 == 3:
+            return Result(UNSUPPORTED, text="reboot to bootloader: no bootloader in SITL")
+        if self.rt.vehicle.armed:
+            what = "reboot" if p1 == 1 else "shutdown"
+            return Result(DENIED, text=f"{what} refused: disarm first")
+        if p1 == 1:
+            self.rt.notify(Severity.WARNING, "Rebooting")
+            self.rt.reboot()
+        else:
+            self.rt.notify(Severity.WARNING, "Shutting down")
+            self.rt.stop()
+        return Result(ACCEPTED)
 
     def _cmd_storage(self, cmd: Command, peer) -> Result:
         """PREFLIGHT_STORAGE p1: 0 read the --params file again, 1 write it now, 2 / 4 reset
@@ -241,6 +269,27 @@ class Px4Services:
 
     def _can_erase(self) -> str | None:
         return "a flight log is being written (disarm first)" if self.logger.current else None
+
+    # -- orbit ---------------------------------------------------------------------------------
+    def orbit_status(self) -> list:
+        """ORBIT_EXECUTION_STATUS of the circle being flown (nothing when not orbiting):
+        signed radius, centre in degE7, altitude AMSL (frame GLOBAL)."""
+        nav = getattr(getattr(self.rt, "navigator", None), "nav", None)
+        o = nav.current_orbit if nav is not None else None
+        if o is None:
+            return []
+        home = self.rt.vehicle.home
+        lat, lon, alt = home.ned_to_geodetic(o.north_m, o.east_m, -o.alt_m)
+        return [
+            M.MAVLink_orbit_execution_status_message(
+                self._boot_us(),
+                o.radius_m,
+                M.MAV_FRAME_GLOBAL,
+                round(lat * 1e7),
+                round(lon * 1e7),
+                alt,
+            )
+        ]
 
     # -- IMU -----------------------------------------------------------------------------------
     def _boot_us(self) -> int:

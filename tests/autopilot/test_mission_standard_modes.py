@@ -69,7 +69,12 @@ def test_available_modes_table_is_complete_and_px4_encoded():
     assert by_name["Offboard"].custom_mode == 6 << 16
     assert by_name["Takeoff"].properties & M.MAV_MODE_PROPERTY_NOT_USER_SELECTABLE
     assert mode_for_standard(M.MAV_STANDARD_MODE_MISSION) == FlightMode.AUTO_MISSION
-    assert mode_for_standard(M.MAV_STANDARD_MODE_ORBIT) is None
+    # Orbit (issue 14): PX4's POSCTL main mode with the ORBIT sub mode, entered by DO_ORBIT only
+    assert by_name["Orbit"].standard_mode == M.MAV_STANDARD_MODE_ORBIT
+    assert by_name["Orbit"].custom_mode == (3 << 16) | (1 << 24)
+    assert by_name["Orbit"].properties & M.MAV_MODE_PROPERTY_NOT_USER_SELECTABLE
+    assert mode_for_standard(M.MAV_STANDARD_MODE_ORBIT) == FlightMode.ORBIT
+    assert mode_for_standard(M.MAV_STANDARD_MODE_CRUISE) is None
 
 
 def test_request_all_modes_sends_every_one_after_the_ack():
@@ -116,5 +121,6 @@ def test_current_mode_streams_on_change_and_set_standard_mode_works():
     current = [m for m, _ in router.sent if getattr(m, "get_type", lambda: "")() == "CURRENT_MODE"]
     assert current[-1].standard_mode == M.MAV_STANDARD_MODE_MISSION
     assert current[-1].custom_mode == md.custom_mode(FlightMode.AUTO_MISSION)
-    bad = Command(DO_SET_STANDARD_MODE, (float(M.MAV_STANDARD_MODE_ORBIT),) + (NAN,) * 6)
+    # a standard mode with no mode of ours (ORBIT has one since issue 14: PX4's Orbit)
+    bad = Command(DO_SET_STANDARD_MODE, (float(M.MAV_STANDARD_MODE_CRUISE),) + (NAN,) * 6)
     assert commands.execute(bad, Peer()).result == DENIED
