@@ -415,6 +415,31 @@ AX_NX = 65
 
 
 @cached_njit
+def _inverse_cond(m):  # pragma: no cover - compiled
+    """``(inverse, 1-norm condition number)`` of the Sylvester matrix ``m``; the condition is
+    inf when ``m`` is singular (A and B share a root) or its determinant is not finite, and the
+    caller then keeps the previous controller."""
+    n = m.shape[0]
+    det = np.linalg.det(m)
+    if det == 0.0 or not math.isfinite(det):
+        # same array type as inv()'s (Fortran order): one layout, so the caller's product
+        # compiles to the same BLAS call as when the inverse was computed inline
+        return np.asfortranarray(m), np.inf
+    minv = np.linalg.inv(m)
+    n1 = 0.0
+    ni = 0.0
+    for j in range(n):
+        s = 0.0
+        si = 0.0
+        for i in range(n):
+            s += abs(m[i, j])
+            si += abs(minv[i, j])
+        n1 = max(n1, s)
+        ni = max(ni, si)
+    return minv, n1 * ni
+
+
+@cached_njit
 def _resolve_rst(a1, a2, a3, b0, b1, b2, cp_row, rs):  # pragma: no cover - compiled
     """Diophantine A R + B S = A0 Am by the 5x5 Sylvester system; returns cond_1 (inf if
     refused). ``rs`` is only overwritten on success."""
@@ -439,22 +464,7 @@ def _resolve_rst(a1, a2, a3, b0, b1, b2, cp_row, rs):  # pragma: no cover - comp
     bsum = b0 + b1 + b2
     if not (abs(bsum) > 1e-300) or not np.all(np.isfinite(m)):
         return np.inf
-    # Singular (A and B share a root) or nearly so: keep the previous controller.
-    det = np.linalg.det(m)
-    if det == 0.0 or not math.isfinite(det):
-        return np.inf
-    minv = np.linalg.inv(m)
-    n1 = 0.0
-    ni = 0.0
-    for j in range(5):
-        s = 0.0
-        si = 0.0
-        for i in range(5):
-            s += abs(m[i, j])
-            si += abs(minv[i, j])
-        n1 = max(n1, s)
-        ni = max(ni, si)
-    cond = n1 * ni
+    minv, cond = _inverse_cond(m)
     if not (cond < 1e8):
         return cond
     rhs = np.empty(5)
@@ -496,21 +506,7 @@ def _resolve_rst_integral(a1, a2, a3, b0, b1, b2, cp_row, rs):  # pragma: no cov
     bsum = b0 + b1 + b2
     if not (abs(bsum) > 1e-300) or not np.all(np.isfinite(m)):
         return np.inf
-    det = np.linalg.det(m)
-    if det == 0.0 or not math.isfinite(det):
-        return np.inf
-    minv = np.linalg.inv(m)
-    n1 = 0.0
-    ni = 0.0
-    for j in range(6):
-        s = 0.0
-        si = 0.0
-        for i in range(6):
-            s += abs(m[i, j])
-            si += abs(minv[i, j])
-        n1 = max(n1, s)
-        ni = max(ni, si)
-    cond = n1 * ni
+    minv, cond = _inverse_cond(m)
     if not (cond < 1e8):
         return cond
     rhs = np.empty(6)
