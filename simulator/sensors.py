@@ -141,8 +141,12 @@ class SensorModel:
             n = self._noise[0]
         v = np.empty(16)
         sense_kernel(x, u, p, y, need_outputs, self._mag_ned, self._bias, self._std, n, noise, v)
+        return self._sample_of(v)
+
+    def _sample_of(self, v: np.ndarray) -> SensorSample:
+        """The reading from the 16 sensed values (gyro, accel, mag, baro altitude, GPS)."""
         baro = float(v[9])
-        s = SensorSample(
+        return SensorSample(
             gyro_rad_s=v[0:3],
             accel_m_s2=v[3:6],
             mag_gauss=v[6:9],
@@ -153,7 +157,6 @@ class SensorModel:
             gps_fix=3,
             gps_satellites=self._satellites,
         )
-        return s
 
     def sample(
         self,
@@ -177,15 +180,4 @@ class SensorModel:
         if noise:
             # one draw of 16 normals per sample, in a fixed order, keeps runs reproducible
             v += self._bias + self._std * rng.standard_normal(16)
-        baro = float(v[9])
-        return SensorSample(
-            gyro_rad_s=v[0:3],
-            accel_m_s2=v[3:6],
-            mag_gauss=v[6:9],
-            baro_alt_m=baro,
-            baro_pressure_pa=isa_pressure_pa(self.ground_altitude_amsl_m + baro),
-            gps_position_ned_m=v[10:13],
-            gps_velocity_ned_m_s=v[13:16],
-            gps_fix=3,
-            gps_satellites=self._satellites,
-        )
+        return self._sample_of(v)
