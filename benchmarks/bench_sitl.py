@@ -112,6 +112,16 @@ def bench_startup(runs: int = 5) -> None:
     )
 
 
+def _frames_in(data: bytes) -> int:
+    """MAVLink 2 frames in one datagram (the vehicle packs a tick's telemetry into one):
+    walk the length bytes, no decoding."""
+    n = i = 0
+    while i + 12 <= len(data) and data[i] == 0xFD:
+        i += 12 + data[i + 1] + (13 if data[i + 2] & 1 else 0)
+        n += 1
+    return n
+
+
 def _run_to_end(p, sock) -> tuple[str, int]:
     frames = 0
     out = []
@@ -120,8 +130,7 @@ def _run_to_end(p, sock) -> tuple[str, int]:
         if sock in r:
             while True:
                 try:
-                    sock.recv(65535, socket.MSG_DONTWAIT)
-                    frames += 1
+                    frames += _frames_in(sock.recv(65535, socket.MSG_DONTWAIT))
                 except BlockingIOError:
                     break
         if p.stdout in r:

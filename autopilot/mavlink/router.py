@@ -36,6 +36,7 @@ from autopilot.mavlink.link import Address, Link
 
 MAV_TYPE_GCS = 6
 STATUSTEXT_MAX = 50  # characters per STATUSTEXT chunk
+BATCH_BYTES = 1400  # a batched datagram stays within a 1500-byte MTU with IP/UDP headers
 PEER_TIMEOUT_S = 30.0  # wall seconds of silence after which a peer that is not configured expires
 MAX_PENDING = 64  # decoders kept for addresses that never sent a valid frame
 INPUT_BUDGET_S = 0.5e-3  # wall time one poll may spend on input
@@ -77,6 +78,7 @@ class RouterStats:
     unhandled: int = 0  # well-formed messages no service wanted
     handler_errors: int = 0  # a service raised on a message (a bug: logged with traceback)
     tx_frames: int = 0
+    tx_packed: int = 0  # frames that shared a datagram with the frame before (begin_batch)
     rx_by_link: dict[str, RxCounters] = field(default_factory=dict)
     expired: int = 0  # peers dropped after peer_timeout_s of silence
     pending_evicted: int = 0  # decoders of never-valid addresses dropped (table full or old)
@@ -166,6 +168,7 @@ class Router:
         self.on_error: Callable[[str], None] = lambda text: None
         self._next_expiry_s = -math.inf
         self._backlog: deque[tuple[Link, bytes, Address]] = deque()
+        self._batch: dict[tuple[int, Address], tuple[Link, bytearray]] | None = None
         for lk in links:
             for addr in lk.default_peers():
                 p = self._new_peer(lk, addr, self._decoder())
@@ -330,9 +333,13 @@ class Router:
     def send(self, msg: M.MAVLink_message, peer: Peer | None = None) -> None:
         """Send to one peer, or (None) to every peer on every link."""
         hook = self.frame_hook
+        out = self._out if self._batch is not None else None
         if peer is not None:
             buf = self.encoders[id(peer.link)].encode(msg)
-            peer.link.send(buf, peer.address)
+            if out is None:
+                peer.link.send(buf, peer.address)
+            else:
+                out(peer.link, buf, peer.address)
             self.stats.tx_frames += 1
             if hook is not None:
                 hook(buf, True, peer.link)
@@ -344,10 +351,45 @@ class Router:
                 continue
             buf = self.encoders[lid].encode(msg)
             for a in addrs:
-                lk.send(buf, a)
+                if out is None:
+                    lk.send(buf, a)
+                else:
+                    out(lk, buf, a)
             self.stats.tx_frames += 1
             if hook is not None:
                 hook(buf, True, lk)
+
+    def begin_batch(self) -> None:
+        """From now until :meth:`end_batch`, frames for one address on a datagram link are
+        packed into as few datagrams as fit ``BATCH_BYTES`` (frame boundaries kept, bytes and
+        order unchanged), as PX4 packs a loop iteration's messages into its network buffer.
+        Every MAVLink parser (pymavlink, MAVSDK, QGC) reads several frames from one datagram;
+        the vehicle saves a system call per frame. Serial links are a byte stream already."""
+        if self._batch is None:
+            self._batch = {}
+
+    def end_batch(self) -> None:
+        """Send what the batch holds, one datagram per address."""
+        batch, self._batch = self._batch, None
+        if batch:
+            for (_lid, addr), (lk, data) in batch.items():
+                lk.send(bytes(data), addr)
+
+    def _out(self, lk: Link, buf: bytes, addr: Address) -> None:
+        batch = self._batch
+        if batch is None or not lk.datagram:
+            lk.send(buf, addr)
+            return
+        key = (id(lk), addr)
+        entry = batch.get(key)
+        if entry is None:
+            batch[key] = (lk, bytearray(buf))
+        elif len(entry[1]) + len(buf) > BATCH_BYTES:
+            lk.send(bytes(entry[1]), addr)
+            batch[key] = (lk, bytearray(buf))
+        else:
+            entry[1].extend(buf)
+            self.stats.tx_packed += 1
 
     def statustext(self, severity: int, text: str, peer: Peer | None = None) -> None:
         """STATUSTEXT, split into 50-character chunks sharing one id when it is longer."""

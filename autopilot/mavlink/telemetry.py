@@ -258,6 +258,17 @@ class TelemetryService:
         if cap and w < self._next_wall_any:
             self._next_any = now_s + RECHECK_S
             return
+        router = self.router
+        batch = hasattr(router, "begin_batch")
+        if batch:
+            router.begin_batch()  # this tick's streams: one datagram per client (PX4's way)
+        try:
+            self._send_due(now_s, cap, w)
+        finally:
+            if batch:
+                router.end_batch()
+
+    def _send_due(self, now_s: float, cap: bool, w: float) -> None:
         next_any = math.inf
         next_wall = math.inf
         send = self.router.send

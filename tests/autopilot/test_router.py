@@ -124,3 +124,60 @@ def test_one_poll_takes_only_its_input_budget_and_the_rest_waits():
     while link.inbox or r._backlog:
         total += r.poll(0.0)
     assert total == 1000  # nothing lost, only delayed
+
+
+def _two_peers():
+    r, link, _sink, _ = _router()
+    link.inbox = [(_ping(), ("10.0.0.9", 30000)), (_ping(201), ("10.0.0.8", 30001))]
+    poll_all(r, 0.0)
+    assert len(r.peers) == 2
+    return r, link
+
+
+def test_a_batch_packs_each_clients_frames_into_one_datagram_with_the_same_bytes():
+    from pymavlink.dialects.v20 import common
+
+    r, link = _two_peers()
+    r.send(M.MAVLink_heartbeat_message(15, 12, 0, 0, 3, 3))  # outside a batch: one each
+    assert len(link.sent) == 2
+    link.sent.clear()
+    r.begin_batch()
+    msgs = [M.MAVLink_attitude_message(k, 0.1 * k, 0, 0, 0, 0, 0) for k in range(5)]
+    for m in msgs:
+        r.send(m)
+    assert link.sent == []  # held until the batch ends
+    r.end_batch()
+    assert sorted(a for _, a in link.sent) == [("10.0.0.8", 30001), ("10.0.0.9", 30000)]
+    for data, _addr in link.sent:
+        dec = common.MAVLink(None)
+        got = dec.parse_buffer(data)
+        assert [g.time_boot_ms for g in got] == [0, 1, 2, 3, 4]  # every frame, in order
+        assert all(g.get_srcSystem() == 1 for g in got)
+    assert r.stats.tx_packed == 8  # 4 frames joined the first, per client
+
+
+def test_a_batch_never_makes_a_datagram_longer_than_batch_bytes():
+    from autopilot.mavlink.router import BATCH_BYTES
+
+    r, link = _two_peers()
+    r.begin_batch()
+    for k in range(200):
+        r.send(M.MAVLink_attitude_message(k, 0, 0, 0, 0, 0, 0))
+    r.end_batch()
+    assert max(len(d) for d, _ in link.sent) <= BATCH_BYTES
+    from pymavlink.dialects.v20 import common
+
+    for addr in {a for _, a in link.sent}:
+        dec = common.MAVLink(None)
+        got = [m for d, a in link.sent if a == addr for m in dec.parse_buffer(d) or []]
+        assert [m.time_boot_ms for m in got] == list(range(200))
+
+
+def test_serial_links_are_never_batched():
+    r, link = _two_peers()
+    link.datagram = False  # a byte stream: batching would only delay it
+    r.begin_batch()
+    r.send(M.MAVLink_heartbeat_message(15, 12, 0, 0, 3, 3))
+    assert len(link.sent) == 2
+    r.end_batch()
+    assert len(link.sent) == 2

@@ -110,7 +110,9 @@ def sim_time_s(conn, timeout: float = 5.0) -> float:
 
 def wait_sim_time(conn, seconds: float, timeout: float = 60.0) -> None:
     """Wait until ``seconds`` of the vehicle's simulated time have passed (a loaded machine can
-    make that take longer than the same wall time; a sleep would then assert too early)."""
+    make that take longer than the same wall time; a sleep would then assert too early). The
+    backlog is drained first: the start is the time of a fresh sample, not of an old one."""
+    drain(conn)
     t0 = sim_time_s(conn)
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
