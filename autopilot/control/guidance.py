@@ -232,13 +232,16 @@ class Guidance:
         dv = v_cmd - self._v_ref
         n = float(np.hypot(*dv))
         a_max = lim.xy_acc_m_s2
-        if float(np.hypot(*v_cmd)) >= float(np.hypot(*self._v_ref)) and lim.xy_jerk_m_s3 > 0.0:
-            # Speeding up (or turning): the acceleration ramps in and out at most at the jerk
-            # limit, tapering to zero as the velocity reaches the command, so the vehicle, whose
-            # tilt lags the command by the attitude loop's settling, does not sail past the
+        speeding_up = float(np.hypot(*v_cmd)) >= float(np.hypot(*self._v_ref))
+        if target.north_m is not None and speeding_up and lim.xy_jerk_m_s3 > 0.0:
+            # Speeding up (or turning) toward a position: the acceleration ramps in and out at
+            # most at the jerk limit, tapering to zero as the velocity reaches the command, so
+            # the vehicle, whose tilt lags the command by the attitude loop's settling, does
+            # not sail past the
             # speed limit when the acceleration stops (the square mission at cruise 5 peaked at
             # 5.8 m/s with an acceleration step). Braking keeps the full MPC_ACC_HOR, so the
-            # braking law still stops the reference on the target.
+            # braking law still stops the reference on the target. A velocity command (POSCTL
+            # sticks, offboard velocity, orbit) keeps the full acceleration: it is the pilot's.
             j = lim.xy_jerk_m_s3
             a_max = min(a_max, self._a_mag + j * dt_s, math.sqrt(2.0 * j * n))
         dv_max = a_max * dt_s

@@ -50,7 +50,8 @@ NAV_MODES: frozenset[FlightMode] = frozenset(
 ORBIT_YAW_CENTRE, ORBIT_YAW_INITIAL, ORBIT_YAW_UNCONTROLLED, ORBIT_YAW_TANGENT = 0, 1, 2, 3
 ORBIT_RADIUS_MIN_M, ORBIT_RADIUS_MAX_M = 1.0, 1000.0  # PX4: 1 m .. MC_ORBIT_RAD_MAX (1000 m)
 ORBIT_DEFAULT_RADIUS_M, ORBIT_DEFAULT_SPEED_M_S = 10.0, 1.0
-_ORBIT_LEAD_S = 0.5  # lag of the guided velocity behind its command (see _orbit_target)
+_ORBIT_LEAD_S = 0.5  # lag of the yaw loop behind a turning heading (see _orbit_target)
+_ORBIT_RADIAL_LEAD_S = 0.1  # lag of the guided velocity's direction behind its command
 
 
 @dataclass(frozen=True)
@@ -462,11 +463,10 @@ class Navigator:
         # Tangential speed in full within 1 m of the circle, none beyond 5 m (approach first).
         v_tan = o.speed_m_s * max(0.0, min(1.0, 1.0 - (abs(err) - 1.0) / 4.0))
         # Radial: P onto the circle, plus the lead the turn needs: the velocity the guidance
-        # flies lags the command's direction by ~0.5 s of its turn rate v / R, which left the
-        # vehicle 0.6 m outside a 3 m/s, 8 m circle.
-        v_rad = -max(
-            -approach, min(approach, 1.0 * err + _ORBIT_LEAD_S * v_tan**2 / abs(o.radius_m))
-        )
+        # flies lags the command's direction by ~0.1 s of its turn rate v / R (measured: the
+        # vehicle sat 0.5 m off a 3 m/s, 8 m circle without the right lead).
+        lead_m_s = _ORBIT_RADIAL_LEAD_S * v_tan**2 / abs(o.radius_m)
+        v_rad = -max(-approach, min(approach, 1.0 * err + lead_m_s))
         vn, ve = tn * v_tan + un * v_rad, te * v_tan + ue * v_rad
         # The heading of the centre-facing and tangent behaviours turns at v / R: aim it the
         # same lead ahead, or the yaw loop trails it by ~10 deg.

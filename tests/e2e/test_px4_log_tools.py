@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from .conftest import gcs_connection
+from .test_mission_mavproxy import mavproxy
 from .test_px4_land_start import item, upload, wait_msg
 from .test_px4_logs import TOPICS
 
@@ -61,5 +62,28 @@ def test_pyulog_cli_reads_a_mission_flight_ulog(sitl_factory, tmp_path):
     assert "Logging duration" in info or "Logging start time" in info
     messages = tool("ulog_messages", str(ulg))
     assert "armed" in messages.lower() and "mission" in messages.lower()
-
     gcs.close()
+
+    # MAVProxy's log module over LOG_REQUEST_*, on the ground-station port as users run it
+    child = mavproxy(sitl.gcs_port, tmp_path)
+    try:
+        child.expect(r"Received \d+ parameters", timeout=120)  # its start-up is done
+        child.sendline("log list")
+        child.expect(r"Log 0  numLogs 1 lastLog 0 size (\d+)", timeout=30)
+        assert int(child.match.group(1)) == len(raw)
+        target = tmp_path / "mavproxy.ulg"
+        child.sendline(f"log download 0 {target}")
+        child.expect(r"Finished downloading \S+ \((\d+) bytes", timeout=120)
+        assert int(child.match.group(1)) == len(raw)
+        assert target.read_bytes() == raw, "MAVProxy's download differs from the vehicle's file"
+        child.sendline("log erase")
+        end = time.monotonic() + 10
+        while list(logdir.glob("*/*.ulg")) and time.monotonic() < end:
+            time.sleep(0.1)
+        assert not list(logdir.glob("*/*.ulg"))
+        child.sendline("log list")
+        child.expect("No logs", timeout=30)
+    finally:
+        child.sendline("quit")
+        child.close(force=True)
+        child.logfile_read.close()
