@@ -45,6 +45,8 @@ PX4_AUTO_SUB = {
     8: "FOLLOW_TARGET",
     9: "PRECLAND",
 }
+# POSCTL sub modes: 1 is Orbit (entered with MAV_CMD_DO_ORBIT, as QGC shows it: "Orbit").
+PX4_POSCTL_SUB = {1: "ORBIT"}
 # The modes a pilot selects, in menu order; AUTO sub modes are spelled AUTO.<SUB> as QGC shows.
 PX4_SELECTABLE = (
     "MANUAL",
@@ -83,6 +85,8 @@ def px4_decode(custom_mode: int) -> str:
         return f"MODE({main}.{sub})"
     if main == 4:
         return f"AUTO.{PX4_AUTO_SUB.get(sub, str(sub))}"
+    if main == 3 and sub in PX4_POSCTL_SUB:
+        return PX4_POSCTL_SUB[sub]
     return name
 
 

@@ -25,6 +25,12 @@ def test_px4_main_mode_is_byte_2_and_sub_mode_byte_3():
     assert px4_decode(99 << 16) == "MODE(99.0)"
 
 
+def test_px4_orbit_is_named_from_its_posctl_sub_mode():
+    # the emulator (and PX4) report DO_ORBIT's mode as POSCTL main mode, sub mode 1
+    assert px4_decode((3 << 16) | (1 << 24)) == "ORBIT"
+    assert "ORBIT" not in PX4_SELECTABLE  # entered with MAV_CMD_DO_ORBIT, never from the menu
+
+
 @pytest.mark.parametrize("name", PX4_SELECTABLE)
 def test_every_px4_mode_round_trips_through_the_heartbeat_encoding(name):
     req = encode_mode(MAV_AUTOPILOT_PX4, 15, name, armed=False)
