@@ -43,7 +43,7 @@ def mavproxy(port: int, workdir: Path) -> pexpect.spawn:
         exe,
         [f"--master=udpin:127.0.0.1:{port}", f"--state-basedir={workdir}", "--nowait"],
         encoding="utf-8",
-        timeout=30,
+        timeout=90,  # an expect returns when its text appears; 90 s only bounds a failure
         cwd=str(workdir),
         env={"PATH": str(Path(sys.executable).parent) + ":/usr/bin:/bin", "HOME": str(workdir)},
     )
@@ -51,6 +51,20 @@ def mavproxy(port: int, workdir: Path) -> pexpect.spawn:
     child.expect("online system 1")
     child.sendline("set param_ftp 0")  # no MAVFTP parameter download: use the list
     return child
+
+
+def stop_mavproxy(child: pexpect.spawn, command: str = "exit") -> None:
+    """Ask MAVProxy to quit and wait for it to go (on a loaded machine it can take longer than
+    pexpect's own terminate grace, which then raises), then close."""
+    if child.isalive():
+        child.sendline(command)
+        try:
+            child.expect(pexpect.EOF, timeout=60)
+        except pexpect.TIMEOUT:
+            pass  # close(force=True) sends SIGKILL
+    child.close(force=True)
+    if child.logfile_read is not None:
+        child.logfile_read.close()
 
 
 def test_mavproxy_wp_load_list_round_trip_and_auto_mode_changes(sitl, tmp_path):
@@ -80,6 +94,4 @@ def test_mavproxy_wp_load_list_round_trip_and_auto_mode_changes(sitl, tmp_path):
         child.sendline("long DO_SET_MODE 29 4 9")
         child.expect(r"Got COMMAND_ACK: DO_SET_MODE: DENIED")
     finally:
-        child.sendline("exit")
-        child.close(force=True)
-        child.logfile_read.close()
+        stop_mavproxy(child)

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from .conftest import gcs_connection
-from .test_mission_mavproxy import mavproxy
+from .test_mission_mavproxy import mavproxy, stop_mavproxy
 from .test_px4_land_start import item, upload, wait_msg
 from .test_px4_logs import TOPICS
 
@@ -84,6 +84,4 @@ def test_pyulog_cli_reads_a_mission_flight_ulog(sitl_factory, tmp_path):
         child.sendline("log list")
         child.expect("No logs", timeout=30)
     finally:
-        child.sendline("quit")
-        child.close(force=True)
-        child.logfile_read.close()
+        stop_mavproxy(child, "quit")

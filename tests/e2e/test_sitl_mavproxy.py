@@ -14,6 +14,8 @@ import sys
 
 import pytest
 
+from .test_mission_mavproxy import stop_mavproxy
+
 pytestmark = pytest.mark.e2e
 
 
@@ -31,7 +33,7 @@ def _mavproxy(sitl, tmp_path):
             "--default-modules=param,cmdlong,arm,mode,misc,signing,log,wp,link,rally",
         ],
         encoding="utf-8",
-        timeout=30,
+        timeout=90,  # an expect returns when its text appears; 90 s only bounds a failure
         env=dict(os.environ, TERM="dumb", PYTHONUNBUFFERED="1"),
         dimensions=(50, 200),
     )
@@ -71,5 +73,4 @@ def test_mavproxy_online_params_set_arm_and_mode(sitl_factory, tmp_path):
         child.expect("COMPONENT_ARM_DISARM: ACCEPTED")
         child.expect("DISARMED")
     finally:
-        child.sendline("exit")
-        child.close(force=True)
+        stop_mavproxy(child)
