@@ -8,6 +8,7 @@ in the HEARTBEAT by pymavlink's PX4 table ("Mode LOITER").
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from pathlib import Path
 
@@ -58,10 +59,8 @@ def stop_mavproxy(child: pexpect.spawn, command: str = "exit") -> None:
     pexpect's own terminate grace, which then raises), then close."""
     if child.isalive():
         child.sendline(command)
-        try:
+        with contextlib.suppress(pexpect.TIMEOUT):  # still running: close(force=True) kills it
             child.expect(pexpect.EOF, timeout=60)
-        except pexpect.TIMEOUT:
-            pass  # close(force=True) sends SIGKILL
     child.close(force=True)
     if child.logfile_read is not None:
         child.logfile_read.close()
