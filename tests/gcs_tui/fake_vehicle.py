@@ -33,7 +33,10 @@ class FakeVehicle:
         self.mission: list = []
         self.current = 0
         self.received: list = []
-        self.boot_t0 = time.monotonic()  # time_boot_ms counts from here (reboot() resets it)
+        # time_boot_ms counts from here (reboot() resets it). Up for a minute already: a restart
+        # then steps time_boot_ms back by far more than the ground station's 2 s threshold,
+        # however late the first sample after reboot() is sent on a loaded machine.
+        self.boot_t0 = time.monotonic() - 60.0
         self.position: tuple[int, int, int] | None = None  # lat, lon [1e-7 deg], rel alt [mm]
         self.modes: list[tuple[str, int, int]] = []  # AVAILABLE_MODES: name, custom, properties
         self.deny_modes: dict[int, str] = {}  # PX4 main mode -> STATUSTEXT of its refusal

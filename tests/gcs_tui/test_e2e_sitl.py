@@ -6,11 +6,8 @@ on the emulator's listening port checks what the vehicle really holds.
 
 from __future__ import annotations
 
-import os
 import shutil
-import subprocess
 import time
-import uuid
 from pathlib import Path
 
 import pytest
@@ -23,6 +20,7 @@ from gcs_tui.link import MavClient
 from gcs_tui.screens.modals import ConfirmScreen, PromptScreen
 from gcs_tui.store import TelemetryStore
 from tests.e2e.conftest import REPO, sitl_factory  # noqa: F401  (fixture)
+from tests.gcs_tui.tmux import Tmux, quoted
 from tests.gcs_tui.waits import until
 
 pytestmark = pytest.mark.e2e
@@ -228,37 +226,28 @@ def test_trirotor_gcs_in_tmux_shows_the_vehicle(sitl_factory):  # noqa: F811
         "tmux reads the screen as a person sees it (scripts/test installs it)"
     )
     sitl = sitl_factory()
-    server = f"gcs-test-{uuid.uuid4().hex[:8]}"
     exe = Path(REPO) / ".venv" / "bin" / "trirotor-gcs"
-    cmd = f"{exe} udpin:127.0.0.1:{sitl.gcs_port}"
-    env = dict(os.environ, TERM="xterm-256color")
-    subprocess.run(
-        ["tmux", "-L", server, "new-session", "-d", "-x", "120", "-y", "40", cmd],
-        check=True,
-        env=env,
-    )
+    tmux = Tmux(120, 40, quoted(str(exe), f"udpin:127.0.0.1:{sitl.gcs_port}"))
     try:
-        screen = ""
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline:
-            screen = subprocess.run(["tmux", "-L", server, "capture-pane", "-p"],
-                                    capture_output=True, text=True).stdout  # fmt: skip
-            if "PX4 tricopter" in screen and "ready to arm" in screen and "msg/s" in screen:
-                break
-            time.sleep(0.5)
-        assert "PX4 tricopter" in screen, screen
+        lines = tmux.wait_for(
+            lambda ls: (
+                any("PX4 tricopter" in x for x in ls)
+                and any("ready to arm" in x for x in ls)
+                and any("msg/s" in x for x in ls)
+            ),
+            30,
+        )
+        screen = "\n".join(lines)
+        assert "PX4 tricopter" in screen, f"pane {tmux.pane_size()}:\n{screen}"
         assert "DISARMED" in screen and "STABILIZED" in screen
         assert "G_R" in screen  # the F-Hybrid gains table on the dashboard
-        subprocess.run(["tmux", "-L", server, "send-keys", "q"], check=True)
+        tmux.keys("q")
         deadline = time.monotonic() + 10
-        while time.monotonic() < deadline:
-            alive = subprocess.run(["tmux", "-L", server, "has-session"], capture_output=True)
-            if alive.returncode != 0:
-                break  # the program quit and its session closed
-            time.sleep(0.2)
-        assert alive.returncode != 0, "trirotor-gcs did not quit on q"
+        while tmux.alive() and time.monotonic() < deadline:
+            time.sleep(0.2)  # the program quits and its session closes
+        assert not tmux.alive(), "trirotor-gcs did not quit on q"
     finally:
-        subprocess.run(["tmux", "-L", server, "kill-server"], capture_output=True)
+        tmux.close()
 
 
 def test_the_emulators_tlog_replays(sitl_factory, tmp_path):  # noqa: F811

@@ -133,7 +133,6 @@ async def test_a_vehicle_restart_is_noticed_and_nothing_old_is_sent_to_it(live):
     vehicle.armed, vehicle.landed_state = True, 2
     async with app.run_test(size=(120, 40)) as pilot:
         assert await until(pilot, lambda: connected(app))
-        await pilot.pause(2.5)  # time_boot_ms well past the restart threshold
         # a mission on the vehicle, and an offboard target
         await pilot.press("4")
         app.screen.upload_file(PLAN)

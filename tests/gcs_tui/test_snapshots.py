@@ -19,6 +19,7 @@ from gcs_tui.missions import load_mission_file
 from gcs_tui.store import TelemetryStore
 from tests.gcs_tui.conftest import free_port
 from tests.gcs_tui.flight_data import feed, flight
+from tests.gcs_tui.waits import until
 
 SIZE = (120, 40)
 END_S = 20.0
@@ -136,8 +137,11 @@ def test_confirm_clear_mission(snap_compare, idle_client, size):
 
     async def ask(pilot) -> None:
         await pilot.press("4")
-        await pilot.pause(0.1)
-        await app.workers.wait_for_complete()  # the auto-download ends first (see above)
+        # The screen starts its auto-download at its first redraw with the link up (a timer:
+        # on a loaded machine later than any fixed pause). Wait for that start, then for the
+        # download's end (no vehicle: it fails), so its note cannot land after ours.
+        assert await until(pilot, lambda: getattr(app.screen, "_auto", False))
+        await app.workers.wait_for_complete()
         await pilot.pause(0.1)
         app.screen.show_items(load_mission_file(DATA / "square.plan"))
         app.screen.note("4 items")  # fixed text: the auto-download's progress note varies

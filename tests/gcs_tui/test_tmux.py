@@ -8,44 +8,14 @@ checked as a terminal shows them.
 from __future__ import annotations
 
 import shutil
-import subprocess
 import sys
-import time
-import uuid
 
 import pytest
 
 from tests.gcs_tui.conftest import free_port
+from tests.gcs_tui.tmux import Tmux
 
 pytestmark = pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")
-
-
-class Tmux:
-    def __init__(self, width: int, height: int, command: str) -> None:
-        self.sock = f"gcs-test-{uuid.uuid4().hex[:8]}"
-        self.run("new-session", "-d", "-x", str(width), "-y", str(height), "-s", "t", command)
-
-    def run(self, *args: str) -> str:
-        out = subprocess.run(["tmux", "-L", self.sock, *args], capture_output=True, text=True,
-                             timeout=20)  # fmt: skip
-        return out.stdout
-
-    def screen(self) -> list[str]:
-        return self.run("capture-pane", "-p", "-t", "t").splitlines()
-
-    def wait_for(self, pred, timeout_s: float = 60.0) -> list[str]:
-        deadline = time.monotonic() + timeout_s
-        lines = self.screen()
-        while time.monotonic() < deadline and not pred(lines):
-            time.sleep(0.25)
-            lines = self.screen()
-        return lines
-
-    def keys(self, *keys: str) -> None:
-        self.run("send-keys", "-t", "t", *keys)
-
-    def close(self) -> None:
-        self.run("kill-server")
 
 
 @pytest.mark.parametrize("size", [(80, 24), (120, 40)], ids=["80x24", "120x40"])
