@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from autopilot.control import ControlDesign, FlightControl, Geometry, Measurement, Setpoint
+from autopilot.control.batch import BatchFlightControl
 from research.paper import CONTROLLERS, INTEGRAL_CAPABLE, LABELS, signal_metrics
 
 AXES = ("phi", "theta", "psi")
@@ -108,11 +109,17 @@ def fly(
     progress=None,
     flight_options: dict | None = None,
     design_options: dict | None = None,
+    batched: bool = True,
 ) -> dict[str, np.ndarray]:
     """Fly every vehicle with ``controller``; dense Euler angles [deg] and ground contact.
 
     ``design_options``: ControlDesign fields (e.g. ``{"integral": True}``; ``integral`` is
-    dropped for controllers that do not take it, see research.paper.INTEGRAL_CAPABLE)."""
+    dropped for controllers that do not take it, see research.paper.INTEGRAL_CAPABLE).
+    ``batched``: every vehicle's controller in one compiled call per control tick
+    (autopilot.control.batch.BatchFlightControl); False steps one FlightControl per vehicle.
+    Both give bit-identical results (tests/research/test_sweep_batched.py). A vehicle whose
+    control sample is refused (non-finite measurement) is marked ``refused`` and gets zero
+    rotor command from then on."""
     from simulator.batch import BatchSimulation
 
     n = len(params)
@@ -122,7 +129,6 @@ def fly(
     design = ControlDesign.from_sim_params(base, ts_s=ts_s, **dopts)
     geo = Geometry.from_sim_params(base)
     opts = flight_options or {}
-    fcs = [FlightControl(design, geo, controller=controller, **opts) for _ in range(n)]
     sim = BatchSimulation(params, n)
     alt0 = 10.0
     sim.reset(
@@ -139,15 +145,59 @@ def fly(
     n_ctrl = round(duration_s / ts_s)
     w = np.zeros((n, 3))
     alpha = np.zeros(n)
-    dead = np.zeros(n, dtype=bool)
+    if batched:
+        bfc = BatchFlightControl(design, geo, n, controller=controller, **opts)
+        control = _batch_control(bfc, sp, w, alpha)
+    else:
+        fcs = [FlightControl(design, geo, controller=controller, **opts) for _ in range(n)]
+        control = _vehicle_control(fcs, sp, w, alpha)
     ts_rec = [0.0]
     eul = [np.degrees(sim.euler_rad)]
     ground = [sim.on_ground.copy()]
+    dead = np.zeros(n, dtype=bool)
     for k in range(n_ctrl):
-        e = sim.euler_rad
-        om = sim.omega_body_rad_s
-        h = -sim.position_ned_m[:, 2]
-        climb = -sim.velocity_ned_m_s[:, 2]
+        dead = control(
+            k,
+            sim.euler_rad,
+            sim.omega_body_rad_s,
+            -sim.position_ned_m[:, 2],
+            -sim.velocity_ned_m_s[:, 2],
+        )
+        for _ in range(n_sub):
+            sim.step(w, alpha, rec)
+            ts_rec.append(sim.time_s)
+            eul.append(np.degrees(sim.euler_rad))
+            ground.append(sim.on_ground.copy())
+        if progress is not None:
+            progress((k + 1) / n_ctrl)
+    return {
+        "t": np.array(ts_rec),
+        "euler_deg": np.array(eul),
+        "ground": np.array(ground),
+        "refused": dead.copy(),
+    }
+
+
+def _batch_control(bfc: BatchFlightControl, sp: Setpoint, w: np.ndarray, alpha: np.ndarray):
+    """fly's control tick on a BatchFlightControl: writes the commands into ``w``, ``alpha``
+    and returns the dead vehicles."""
+
+    def tick(k, e, om, h, climb):
+        if k == 0:
+            bfc.reset(e, om, h, climb, sp=sp)
+        bfc.step(e, om, h, climb, sp)
+        bfc.rotor_commands(w, alpha)
+        return ~bfc.alive
+
+    return tick
+
+
+def _vehicle_control(fcs: list, sp: Setpoint, w: np.ndarray, alpha: np.ndarray):
+    """fly's control tick with one FlightControl per vehicle (the reference the batch is
+    tested against)."""
+    dead = np.zeros(len(fcs), dtype=bool)
+
+    def tick(k, e, om, h, climb):
         for i, fc in enumerate(fcs):
             if dead[i]:
                 continue
@@ -163,19 +213,9 @@ def fly(
             w[i] = act.w_ref_rad_s
             alpha[i] = act.alpha_rad
         w[dead] = 0.0
-        for _ in range(n_sub):
-            sim.step(w, alpha, rec)
-            ts_rec.append(sim.time_s)
-            eul.append(np.degrees(sim.euler_rad))
-            ground.append(sim.on_ground.copy())
-        if progress is not None:
-            progress((k + 1) / n_ctrl)
-    return {
-        "t": np.array(ts_rec),
-        "euler_deg": np.array(eul),
-        "ground": np.array(ground),
-        "refused": dead,
-    }
+        return dead
+
+    return tick
 
 
 def summarise(flight: dict[str, np.ndarray], claim_s: float = 1.5) -> tuple[dict, list[dict]]:

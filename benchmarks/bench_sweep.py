@@ -1,0 +1,222 @@
+"""Monte-Carlo campaign throughput: prints figures, asserts nothing.
+
+    .venv/bin/python benchmarks/bench_sweep.py fly [--n 64] [--controller fhybrid] [--runs 5]
+    .venv/bin/python benchmarks/bench_sweep.py cli [--base /path/to/other/checkout] [--runs 5]
+    .venv/bin/python benchmarks/bench_sweep.py profile [--n 64] [--controller fhybrid]
+
+``fly``: research.sweep.fly in this process, the batched controllers (one compiled call per
+control tick for every vehicle) against one FlightControl per vehicle (``batched=False``),
+runs interleaved (A B A B ...); prints the median wall time and the campaign throughput in
+simulated vehicle-seconds per wall-second, and checks that both paths gave the same arrays.
+
+``cli``: the wall time of ``trirotor-sweep --n 64 --seed 0 --controller fhybrid --workers 0``
+(in one process, so the figure is the computation, not a Dask cluster's start) in this checkout
+and, with ``--base``, in another one (e.g. the commit before the batch: ``git worktree add
+/tmp/base COMMIT``), interleaved, each with its own numba cache (``CHECKOUT/.cache/numba``) and
+an untimed first run to warm it; prints the medians and whether the sweep.json files are equal.
+
+``profile``: where one batched ``fly`` spends its time: the physics steps, the control ticks
+(state readout + controller), and the recording of the Euler angles per substep.
+
+The load average is printed with every figure (the machine is shared); a figure is a median,
+never the best run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+
+def load() -> str:
+    try:
+        with open("/proc/loadavg") as f:
+            return " ".join(f.read().split()[:3])
+    except OSError:
+        return "n/a"
+
+
+def _campaign(n: int, seed: int):
+    from research import sweep
+
+    return sweep.draw("paper", n, seed, sweep.Spread())
+
+
+def bench_fly(a) -> None:
+    from research import sweep
+
+    base, params, e0, tq, _ = _campaign(a.n, a.seed)
+    dopts = {"integral": True} if a.integral else None
+
+    def run(batched: bool):
+        t0 = time.perf_counter()
+        out = sweep.fly(
+            a.controller, base, params, e0, tq, a.ts, a.duration, 0.005,
+            design_options=dopts, batched=batched,
+        )  # fmt: skip
+        return time.perf_counter() - t0, out
+
+    # warm: compile or load every kernel both paths use
+    sweep.fly(a.controller, base, params[:1], e0[:1], tq[:1], a.ts, a.ts, 0.005, batched=True)
+    sweep.fly(a.controller, base, params[:1], e0[:1], tq[:1], a.ts, a.ts, 0.005, batched=False)
+    times: dict[bool, list[float]] = {True: [], False: []}
+    loads = [load()]
+    same = True
+    for _ in range(a.runs):
+        dt, ref = run(False)
+        times[False].append(dt)
+        dt, out = run(True)
+        times[True].append(dt)
+        same = same and all(np.array_equal(out[k], ref[k]) for k in out)
+        loads.append(load())
+    vs = a.n * a.duration
+    print(
+        f"research.sweep.fly, {a.controller}{' integral' if a.integral else ''}, paper preset, "
+        f"N = {a.n}, {a.duration:g} s at Ts {a.ts:g} s, recording every 5 ms; "
+        f"{a.runs} interleaved runs each, median"
+    )
+    for batched, label in ((False, "one FlightControl per vehicle"), (True, "batched")):
+        m = statistics.median(times[batched])
+        print(
+            f"  {label:30s} {m:7.3f} s  {vs / m:8.1f} vehicle-s/s  "
+            f"(min {min(times[batched]):.3f}, max {max(times[batched]):.3f})"
+        )
+    m0, m1 = statistics.median(times[False]), statistics.median(times[True])
+    print(f"  speed-up {m0 / m1:.2f}x; results bit-identical: {same}")
+    print(f"  load average during the runs: {' | '.join(loads)}")
+
+
+def bench_cli(a) -> None:
+    trees = [REPO] + ([Path(b).resolve() for b in a.base] if a.base else [])
+    argv = [
+        "--n", str(a.n), "--seed", str(a.seed), "--controller", a.controller, "--workers", "0",
+    ]  # fmt: skip
+    if a.integral:
+        argv.append("--integral")
+    tmp = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
+
+    def run(tree: Path, out: Path) -> float:
+        env = dict(os.environ, TRIROTOR_CACHE_DIR=str(tree / ".cache" / "numba"))
+        env.pop("NUMBA_CACHE_DIR", None)
+        t0 = time.perf_counter()
+        subprocess.run(
+            [sys.executable, "-m", "research.sweep", *argv, "--out", str(out)],
+            cwd=tree,
+            env=env,
+            check=True,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        return time.perf_counter() - t0
+
+    for t in trees:  # warm each checkout's cache (untimed)
+        run(t, tmp / "warm")
+    times: dict[Path, list[float]] = {t: [] for t in trees}
+    loads = [load()]
+    for r in range(a.runs):
+        for j, t in enumerate(trees):
+            times[t].append(run(t, tmp / f"t{j}-r{r}"))
+        loads.append(load())
+    print(f"trirotor-sweep {' '.join(argv)} --out DIR: {a.runs} interleaved runs each, median")
+    for t in trees:
+        m = statistics.median(times[t])
+        print(
+            f"  {t!s:30s} {m:7.2f} s wall  {a.n * 5.0 / m:8.1f} vehicle-s/s  "
+            f"(min {min(times[t]):.2f}, max {max(times[t]):.2f})"
+        )
+    if len(trees) > 1:
+        m = [statistics.median(times[t]) for t in trees]
+        print(f"  {trees[1]} / {trees[0]}: {m[1] / m[0]:.2f}x")
+
+        def js(j: int) -> dict:
+            d = json.loads((tmp / f"t{j}-r0" / "sweep.json").read_text())
+            d.pop("command")
+            return d
+
+        equal = all(js(j) == js(0) for j in range(1, len(trees)))
+        print(f"  sweep.json equal across checkouts: {equal}")
+    print(f"  load average during the runs: {' | '.join(loads)}")
+
+
+def bench_profile(a) -> None:
+    """The batched fly's loop, stage by stage (the same calls fly makes, timed)."""
+    from autopilot.control import ControlDesign, Geometry, Setpoint
+    from autopilot.control.batch import BatchFlightControl
+    from simulator.batch import BatchSimulation
+
+    base, params, e0, tq, _ = _campaign(a.n, a.seed)
+    parts = {"setup": [], "control ticks": [], "physics steps": [], "recording": []}
+    for r in range(a.runs + 1):
+        t0 = time.perf_counter()
+        design = ControlDesign.from_sim_params(base, ts_s=a.ts)
+        bfc = BatchFlightControl(design, Geometry.from_sim_params(base), a.n, a.controller)
+        sim = BatchSimulation(params, a.n)
+        sim.reset((0.0, 0.0, -10.0), (1.0, 0.0, 0.0), e0, on_ground=False, motors_at_hover=True)
+        sim.set_disturbance_torque(tq)
+        sp = Setpoint((0.0, 0.0, 0.0), altitude_m=10.0)
+        w, alpha = np.zeros((a.n, 3)), np.zeros(a.n)
+        acc = {k: 0.0 for k in parts}
+        acc["setup"] = time.perf_counter() - t0
+        n_sub = round(a.ts / 0.005)
+        eul, ground = [], []
+        for k in range(round(a.duration / a.ts)):
+            t1 = time.perf_counter()
+            e, om = sim.euler_rad, sim.omega_body_rad_s
+            h, climb = -sim.position_ned_m[:, 2], -sim.velocity_ned_m_s[:, 2]
+            if k == 0:
+                bfc.reset(e, om, h, climb, sp=sp)
+            bfc.step(e, om, h, climb, sp)
+            bfc.rotor_commands(w, alpha)
+            acc["control ticks"] += time.perf_counter() - t1
+            for _ in range(n_sub):
+                t2 = time.perf_counter()
+                sim.step(w, alpha, 0.005)
+                t3 = time.perf_counter()
+                eul.append(np.degrees(sim.euler_rad))
+                ground.append(sim.on_ground.copy())
+                acc["recording"] += time.perf_counter() - t3
+                acc["physics steps"] += t3 - t2
+        if r:  # the first run warms
+            for k in parts:
+                parts[k].append(acc[k])
+    total = sum(statistics.median(v) for v in parts.values())
+    print(
+        f"batched fly, {a.controller}, N = {a.n}, {a.duration:g} s at Ts {a.ts:g} s, "
+        f"recording every 5 ms; median of {a.runs} runs"
+    )
+    for k, v in parts.items():
+        m = statistics.median(v)
+        print(f"  {k:15s} {m * 1e3:8.1f} ms  {100 * m / total:5.1f} %")
+    print(f"  load average: {load()}")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("mode", choices=("fly", "cli", "profile"))
+    ap.add_argument("--n", type=int, default=64)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--controller", default="fhybrid")
+    ap.add_argument("--integral", action="store_true")
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--ts", type=float, default=0.2)
+    ap.add_argument("--duration", type=float, default=5.0)
+    ap.add_argument("--base", action="append", default=[], help="another checkout (cli mode)")
+    a = ap.parse_args()
+    {"fly": bench_fly, "cli": bench_cli, "profile": bench_profile}[a.mode](a)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
