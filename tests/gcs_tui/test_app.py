@@ -121,7 +121,7 @@ async def test_takeoff_prompt_refuses_bad_altitudes(live):
     async with app.run_test(size=SIZE) as pilot:
         assert await until(pilot, lambda: app.store.view(app.clock()).home_alt_m is not None)
         await pilot.press("t")
-        await pilot.pause(0.1)
+        assert await until(pilot, lambda: isinstance(app.screen, PromptScreen))
         prompt = app.screen
         assert isinstance(prompt, PromptScreen)
         prompt.query_one(Input).value = "high"
@@ -191,7 +191,7 @@ async def test_mission_upload_of_a_malformed_file_is_a_message_not_a_crash(live,
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("4")
         await pilot.press("u")
-        await pilot.pause(0.1)
+        assert await until(pilot, lambda: isinstance(app.screen, PromptScreen))
         prompt = app.screen
         prompt.query_one(Input).value = str(bad)
         await pilot.press("enter")
@@ -310,7 +310,7 @@ async def test_parameter_filter_narrows_the_table(live):
         assert await until(pilot, lambda: table.row_count == 1)
         assert table.get_row_at(0)[0] == "MPC_THR_HOVER"
         await pilot.press("escape")
-        assert app.screen.focused is table
+        assert await until(pilot, lambda: app.screen.focused is table)
 
 
 @pytest.mark.asyncio

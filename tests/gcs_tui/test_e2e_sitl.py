@@ -149,13 +149,13 @@ async def test_mission_upload_from_a_plan_file(sitl_factory):  # noqa: F811
             await pilot.press("4")
             await pilot.pause(0.5)
             await pilot.press("u")
-            await pilot.pause(0.2)
+            assert await until(pilot, lambda: isinstance(app.screen, PromptScreen))
             app.screen.query_one(Input).value = str(PLAN)
             await pilot.press("enter")
             table = app.screen.query_one(DataTable)
             assert await until(pilot, lambda: table.row_count == 4, 10.0)
             await pilot.press("g")  # make item 2 current
-            await pilot.pause(0.2)
+            assert await until(pilot, lambda: isinstance(app.screen, PromptScreen))
             app.screen.query_one(Input).value = "2"
             await pilot.press("enter")
             assert await until(pilot, lambda: view(app).mission_seq == 2, 5.0)
@@ -176,15 +176,21 @@ async def test_mission_upload_from_a_plan_file(sitl_factory):  # noqa: F811
 
 
 @pytest.mark.asyncio
-async def test_offboard_nudge_rolls_the_vehicle_and_leaving_stops_it(sitl_factory):  # noqa: F811
-    sitl = sitl_factory()
+async def test_offboard_nudge_rolls_the_vehicle_and_leaving_stops_it(sitl_factory, tmp_path):  # noqa: F811
+    # What this checks is the nudge reaching the vehicle, not the setpoint-loss timeout (that
+    # has its own tests, tests/e2e/test_px4_offboard.py). At load 5-6 on two cores the ground
+    # station's stream thread, sharing this process with the pilot, can stall past PX4's 0.5 s
+    # default and the vehicle rightly leaves OFFBOARD; 5 s (the maximum) tolerates that.
+    params = tmp_path / "offboard-params.toml"
+    params.write_text("[params]\nCOM_OF_LOSS_T = 5.0\n")
+    sitl = sitl_factory(params_file=params)
     app = make_app(f"udpin:127.0.0.1:{sitl.gcs_port}")
     async with app.run_test(size=SIZE) as pilot:
         assert await until(pilot, lambda: view(app).connected and view(app).prearm_ok)
         await pilot.press("a")
         assert await until(pilot, lambda: view(app).armed, 5.0)
         await pilot.press("t")
-        await pilot.pause(0.2)
+        assert await until(pilot, lambda: isinstance(app.screen, PromptScreen))
         app.screen.query_one(Input).value = "3"
         await pilot.press("enter")
         assert await until(
@@ -200,6 +206,8 @@ async def test_offboard_nudge_rolls_the_vehicle_and_leaving_stops_it(sitl_factor
         assert await until(pilot, lambda: view(app).roll_deg > roll_before + 4.0), (
             roll_before,
             view(app).roll_deg,
+            view(app).mode,
+            [ln.text for ln in app.store.messages_after(0)][-6:],
         )
         await pilot.press("1")  # leaving the screen stops the stream; the vehicle must fail safe
         assert await until(pilot, lambda: view(app).mode != "OFFBOARD", 5.0)

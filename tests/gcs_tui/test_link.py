@@ -110,8 +110,11 @@ def test_takeoff_without_home_position_uses_the_global_position_altitudes():
             client.close()
     takeoff = [m for m in vehicle.of_type("COMMAND_LONG") if m.command == 22][-1]
     assert takeoff.param7 == pytest.approx(493.0)  # home 490 - 2 = 488 m AMSL, + 5 m
-    asked = [m for m in vehicle.of_type("COMMAND_LONG") if m.command == 512]
-    assert asked and asked[-1].param1 == 242.0  # HOME_POSITION was requested first
+    # HOME_POSITION was requested before the takeoff went out. (Not "the last request": the
+    # client's AVAILABLE_MODES request or its retry may come later on a loaded machine.)
+    cmds = vehicle.of_type("COMMAND_LONG")
+    first_takeoff = next(i for i, m in enumerate(cmds) if m.command == 22)
+    assert any(m.command == 512 and m.param1 == 242.0 for m in cmds[:first_takeoff])
 
 
 def test_parameter_set_shows_the_echo_and_detects_refusal(pair):

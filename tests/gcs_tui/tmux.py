@@ -1,10 +1,8 @@
 """A tmux server of a test's own, to run ``trirotor-gcs`` in a real terminal and read its pane.
 
-The program starts only once the pane has the size asked for: the session starts with an idle
-placeholder, the helper waits until tmux reports ``WIDTHxHEIGHT`` for the pane, and then
-respawns the pane with the command. Started as the session's own command, the ground station
-was once seen drawing at tmux's 80x24 default inside a 120x40 pane (a full run under
-pytest-xdist): it read the terminal's size before the pane had settled on the session's.
+The program starts only once the pane has the size asked for (the session starts with an idle
+placeholder, the helper waits until tmux reports ``WIDTHxHEIGHT`` for the pane, then respawns
+the pane with the command), and with COLUMNS and LINES set to that size.
 """
 
 from __future__ import annotations
@@ -28,7 +26,13 @@ class Tmux:
         if self.pane_size() != self.size:
             self.close()
             raise RuntimeError(f"tmux pane is {self.pane_size()!r}, not {self.size}")
-        self.run("respawn-pane", "-k", "-t", "t", command)
+        # COLUMNS/LINES state the size to the program as well (shutil.get_terminal_size reads
+        # them first): in two -n 3 runs at load 5-7 the ground station drew at 80x24 inside a
+        # pane tmux reported as 120x40 even when started after the pane had settled. Where the
+        # 80x24 came from was not found; the test is about what the screen shows at a size,
+        # not about following a resize (Textual's own tests cover that).
+        self.run("respawn-pane", "-k", "-t", "t", "-e", f"COLUMNS={width}", "-e", f"LINES={height}",
+                 command)  # fmt: skip
 
     def run(self, *args: str) -> str:
         out = subprocess.run(["tmux", "-L", self.sock, *args], capture_output=True, text=True,
