@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import development as M
 
+from autopilot.mavlink.fastframe import layout_of
+
 __all__ = ["Decoder", "Encoder", "M", "ProtocolVersionMessage", "RxCounters"]
 
 MAV_COMP_ID_AUTOPILOT1 = 1
@@ -47,14 +49,34 @@ class Encoder:
         self.frames = 0
         self.clamped_fields = 0
         """Float fields sent as +-inf because their value is beyond the float32 range."""
+        self.fast_frames = 0
+        """Frames framed by :mod:`autopilot.mavlink.fastframe` (the rest by pymavlink)."""
 
     def encode(self, msg: M.MAVLink_message) -> bytes:
         """Serialise ``msg`` (signed if signing is set up on this link) and advance the sequence.
 
         MAVLink floats are IEEE float32: a finite value beyond +-FLT_MAX (a diverging controller's
         thrust, say) goes out as +-inf, as a float32 cast would make it, and is counted in
-        ``clamped_fields``; NaN stays NaN. struct would otherwise refuse the whole frame."""
+        ``clamped_fields``; NaN stays NaN. struct would otherwise refuse the whole frame.
+
+        Unsigned frames of dialect messages are framed by :mod:`~autopilot.mavlink.fastframe`
+        (the same bytes as pymavlink's ``pack``, a quarter of its cost); signed frames and other
+        classes by pymavlink."""
         mav = self.mav
+        if not mav.signing.sign_outgoing:
+            lay = layout_of(msg)
+            if lay is not None:
+                try:
+                    payload = lay.payload(msg)
+                except OverflowError:
+                    self.clamped_fields += _clamp_float_fields(msg)
+                    payload = lay.payload(msg)
+                seq = mav.seq
+                buf = lay.frame(payload, seq, mav.srcSystem, mav.srcComponent)
+                mav.seq = (seq + 1) & 0xFF
+                self.frames += 1
+                self.fast_frames += 1
+                return buf
         try:
             buf = msg.pack(mav)
         except OverflowError:

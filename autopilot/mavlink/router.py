@@ -168,7 +168,8 @@ class Router:
         self.on_error: Callable[[str], None] = lambda text: None
         self._next_expiry_s = -math.inf
         self._backlog: deque[tuple[Link, bytes, Address]] = deque()
-        self._batch: dict[tuple[int, Address], tuple[Link, bytearray]] | None = None
+        self._batch: dict[tuple[int, Address], tuple[Link, list[bytes]]] | None = None
+        self._batch_targets: list[tuple[Link, Encoder, list]] | None = None
         for lk in links:
             for addr in lk.default_peers():
                 p = self._new_peer(lk, addr, self._decoder())
@@ -333,63 +334,97 @@ class Router:
     def send(self, msg: M.MAVLink_message, peer: Peer | None = None) -> None:
         """Send to one peer, or (None) to every peer on every link."""
         hook = self.frame_hook
-        out = self._out if self._batch is not None else None
+        batch = self._batch
         if peer is not None:
-            buf = self.encoders[id(peer.link)].encode(msg)
-            if out is None:
-                peer.link.send(buf, peer.address)
+            lk = peer.link
+            buf = self.encoders[id(lk)].encode(msg)
+            if batch is None or not lk.datagram:
+                lk.send(buf, peer.address)
             else:
-                out(peer.link, buf, peer.address)
-            self.stats.tx_frames += 1
-            if hook is not None:
-                hook(buf, True, peer.link)
-            return
-        for lk in self.links:
-            lid = id(lk)
-            addrs = [a for (pl, a) in self.peers if pl == lid]
-            if not addrs:
-                continue
-            buf = self.encoders[lid].encode(msg)
-            for a in addrs:
-                if out is None:
-                    lk.send(buf, a)
-                else:
-                    out(lk, buf, a)
+                self._queue(batch, lk, peer.address).append(buf)
             self.stats.tx_frames += 1
             if hook is not None:
                 hook(buf, True, lk)
+            return
+        if batch is None:
+            targets = self._targets()
+        else:
+            targets = self._batch_targets
+            if targets is None:
+                targets = self._batch_targets = self._targets(batch)
+        for lk, enc, outs in targets:
+            buf = enc.encode(msg)
+            for out in outs:
+                if type(out) is list:
+                    out.append(buf)
+                else:
+                    lk.send(buf, out)
+            self.stats.tx_frames += 1
+            if hook is not None:
+                hook(buf, True, lk)
+
+    def _targets(self, batch: dict | None = None) -> list[tuple[Link, Encoder, list]]:
+        """Per link with peers: its encoder and, per peer address, where a frame goes (the
+        address itself, or the batch's frame list for it on a datagram link)."""
+        by_link: dict[int, list[Address]] = {}
+        for lid, a in self.peers:
+            by_link.setdefault(lid, []).append(a)
+        out = []
+        for lk in self.links:
+            addrs = by_link.get(id(lk))
+            if not addrs:
+                continue
+            if batch is not None and lk.datagram:
+                outs: list = [self._queue(batch, lk, a) for a in addrs]
+            else:
+                outs = list(addrs)
+            out.append((lk, self.encoders[id(lk)], outs))
+        return out
+
+    @staticmethod
+    def _queue(batch: dict, lk: Link, addr: Address) -> list[bytes]:
+        key = (id(lk), addr)
+        entry = batch.get(key)
+        if entry is None:
+            entry = batch[key] = (lk, [])
+        return entry[1]
 
     def begin_batch(self) -> None:
         """From now until :meth:`end_batch`, frames for one address on a datagram link are
         packed into as few datagrams as fit ``BATCH_BYTES`` (frame boundaries kept, bytes and
         order unchanged), as PX4 packs a loop iteration's messages into its network buffer.
         Every MAVLink parser (pymavlink, MAVSDK, QGC) reads several frames from one datagram;
-        the vehicle saves a system call per frame. Serial links are a byte stream already."""
+        the vehicle saves a system call per frame. Serial links are a byte stream already.
+        The peers cannot change inside a batch (no input is read), so the broadcast targets
+        are looked up once per batch."""
         if self._batch is None:
             self._batch = {}
+            self._batch_targets = None
 
     def end_batch(self) -> None:
-        """Send what the batch holds, one datagram per address."""
+        """Send what the batch holds: per address, its frames in order, greedily packed into
+        datagrams of at most ``BATCH_BYTES``."""
         batch, self._batch = self._batch, None
-        if batch:
-            for (_lid, addr), (lk, data) in batch.items():
-                lk.send(bytes(data), addr)
-
-    def _out(self, lk: Link, buf: bytes, addr: Address) -> None:
-        batch = self._batch
-        if batch is None or not lk.datagram:
-            lk.send(buf, addr)
+        self._batch_targets = None
+        if not batch:
             return
-        key = (id(lk), addr)
-        entry = batch.get(key)
-        if entry is None:
-            batch[key] = (lk, bytearray(buf))
-        elif len(entry[1]) + len(buf) > BATCH_BYTES:
-            lk.send(bytes(entry[1]), addr)
-            batch[key] = (lk, bytearray(buf))
-        else:
-            entry[1].extend(buf)
-            self.stats.tx_packed += 1
+        packed = 0
+        for (_lid, addr), (lk, frames) in batch.items():
+            if not frames:
+                continue
+            chunk: list[bytes] = []
+            size = 0
+            for f in frames:
+                if chunk and size + len(f) > BATCH_BYTES:
+                    lk.send(b"".join(chunk), addr)
+                    chunk = []
+                    size = 0
+                elif chunk:
+                    packed += 1
+                chunk.append(f)
+                size += len(f)
+            lk.send(b"".join(chunk) if len(chunk) > 1 else chunk[0], addr)
+        self.stats.tx_packed += packed
 
     def statustext(self, severity: int, text: str, peer: Peer | None = None) -> None:
         """STATUSTEXT, split into 50-character chunks sharing one id when it is longer."""

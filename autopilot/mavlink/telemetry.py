@@ -272,10 +272,13 @@ class TelemetryService:
         next_any = math.inf
         next_wall = math.inf
         send = self.router.send
+        builders = self.builders
+        at = now_s + 1e-9
+        recheck = now_s + RECHECK_S
         for s, period in self._active:
-            if now_s + 1e-9 >= s.next_due_s and (not cap or w >= s.next_wall_s):
+            if at >= s.next_due_s and (not cap or w >= s.next_wall_s):
                 try:
-                    for msg in self.builders[s.msg_id]():
+                    for msg in builders[s.msg_id]():
                         send(msg)
                 except Exception as exc:  # telemetry is output only: never stop the loop
                     self._stream_failed(s.msg_id, exc)
@@ -286,10 +289,13 @@ class TelemetryService:
                 if cap:
                     s.next_wall_s = w + 0.9 * period
             due = s.next_due_s
-            if cap and s.next_wall_s > w:
-                due = max(due, now_s + RECHECK_S)
-            next_any = min(next_any, due)
-            next_wall = min(next_wall, s.next_wall_s)
+            if cap:
+                if s.next_wall_s > w and due < recheck:
+                    due = recheck
+                if s.next_wall_s < next_wall:
+                    next_wall = s.next_wall_s
+            if due < next_any:  # comparisons, not min(): this loop runs for every stream
+                next_any = due
         self._next_any = next_any
         self._next_wall_any = next_wall if cap else -math.inf
 
