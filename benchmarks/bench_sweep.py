@@ -15,8 +15,8 @@ and, with ``--base``, in another one (e.g. the commit before the batch: ``git wo
 /tmp/base COMMIT``), interleaved, each with its own numba cache (``CHECKOUT/.cache/numba``) and
 an untimed first run to warm it; prints the medians and whether the sweep.json files are equal.
 
-``profile``: where one batched ``fly`` spends its time: the physics steps, the control ticks
-(state readout + controller), and the recording of the Euler angles per substep.
+``profile``: where one batched ``fly`` spends its time: setup, the control ticks (state
+readout + controller), the physics kernel, the Euler-angle readout of the record, the rest.
 
 The load average is printed with every figure (the machine is shared); a figure is a median,
 never the best run.
@@ -151,23 +151,42 @@ def bench_cli(a) -> None:
 
 
 def bench_profile(a) -> None:
-    """The batched fly's loop, stage by stage (the same calls fly makes, timed)."""
+    """The batched fly's loop, stage by stage: the same calls fly makes, timed (the physics
+    kernel and the Euler readout inside BatchSimulation.step_recorded through timing
+    wrappers, which add well under a microsecond per call)."""
+    import simulator.batch as SB
     from autopilot.control import ControlDesign, Geometry, Setpoint
     from autopilot.control.batch import BatchFlightControl
-    from simulator.batch import BatchSimulation
+    from simulator import vkernel as VK
 
+    acc: dict[str, float] = {}
+
+    def timed(name, f):
+        def g(*args):
+            t = time.perf_counter()
+            out = f(*args)
+            acc[name] += time.perf_counter() - t
+            return out
+
+        return g
+
+    SB.VK.advance_blocks = timed("physics kernel", VK.advance_blocks)
+    SB._euler_rows = timed("euler readout", SB._euler_rows)
     base, params, e0, tq, _ = _campaign(a.n, a.seed)
-    parts = {"setup": [], "control ticks": [], "physics steps": [], "recording": []}
+    names = ("setup", "control ticks", "physics kernel", "euler readout", "other")
+    parts: dict[str, list[float]] = {k: [] for k in names}
+    walls = []
     for r in range(a.runs + 1):
+        for k in names:
+            acc[k] = 0.0
         t0 = time.perf_counter()
         design = ControlDesign.from_sim_params(base, ts_s=a.ts)
         bfc = BatchFlightControl(design, Geometry.from_sim_params(base), a.n, a.controller)
-        sim = BatchSimulation(params, a.n)
+        sim = SB.BatchSimulation(params, a.n)
         sim.reset((0.0, 0.0, -10.0), (1.0, 0.0, 0.0), e0, on_ground=False, motors_at_hover=True)
         sim.set_disturbance_torque(tq)
         sp = Setpoint((0.0, 0.0, 0.0), altitude_m=10.0)
         w, alpha = np.zeros((a.n, 3)), np.zeros(a.n)
-        acc = {k: 0.0 for k in parts}
         acc["setup"] = time.perf_counter() - t0
         n_sub = round(a.ts / 0.005)
         eul, ground = [], []
@@ -180,25 +199,27 @@ def bench_profile(a) -> None:
             bfc.step(e, om, h, climb, sp)
             bfc.rotor_commands(w, alpha)
             acc["control ticks"] += time.perf_counter() - t1
-            for _ in range(n_sub):
-                t2 = time.perf_counter()
-                sim.step(w, alpha, 0.005)
-                t3 = time.perf_counter()
-                eul.append(np.degrees(sim.euler_rad))
-                ground.append(sim.on_ground.copy())
-                acc["recording"] += time.perf_counter() - t3
-                acc["physics steps"] += t3 - t2
+            _, ek, gk = sim.step_recorded(w, alpha, 0.005, n_sub)
+            eul.append(ek)
+            ground.append(gk)
+        np.degrees(np.concatenate(eul))
+        np.concatenate(ground)
+        wall = time.perf_counter() - t0
+        acc["other"] = wall - sum(acc[k] for k in names[:-1])
         if r:  # the first run warms
-            for k in parts:
+            walls.append(wall)
+            for k in names:
                 parts[k].append(acc[k])
-    total = sum(statistics.median(v) for v in parts.values())
     print(
         f"batched fly, {a.controller}, N = {a.n}, {a.duration:g} s at Ts {a.ts:g} s, "
-        f"recording every 5 ms; median of {a.runs} runs"
+        f"recording every 5 ms; median of {a.runs} runs: {statistics.median(walls) * 1e3:.1f} ms"
     )
+    total = statistics.median(walls)
     for k, v in parts.items():
         m = statistics.median(v)
         print(f"  {k:15s} {m * 1e3:8.1f} ms  {100 * m / total:5.1f} %")
+    print("  (control ticks include the state readout; other: step_recorded's checks, input")
+    print("  writes, rollback copies and ground readout, and the loop)")
     print(f"  load average: {load()}")
 
 

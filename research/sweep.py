@@ -116,7 +116,9 @@ def fly(
     ``design_options``: ControlDesign fields (e.g. ``{"integral": True}``; ``integral`` is
     dropped for controllers that do not take it, see research.paper.INTEGRAL_CAPABLE).
     ``batched``: every vehicle's controller in one compiled call per control tick
-    (autopilot.control.batch.BatchFlightControl); False steps one FlightControl per vehicle.
+    (autopilot.control.batch.BatchFlightControl) and the physics with its record in one
+    call per tick; False steps one FlightControl per vehicle and records every interval from
+    Python (the sweep's path before the batch).
     Both give bit-identical results (tests/research/test_sweep_batched.py). A vehicle whose
     control sample is refused (non-finite measurement) is marked ``refused`` and gets zero
     rotor command from then on."""
@@ -152,9 +154,15 @@ def fly(
         fcs = [FlightControl(design, geo, controller=controller, **opts) for _ in range(n)]
         control = _vehicle_control(fcs, sp, w, alpha)
     ts_rec = [0.0]
-    eul = [np.degrees(sim.euler_rad)]
-    ground = [sim.on_ground.copy()]
     dead = np.zeros(n, dtype=bool)
+    if batched:
+        # the record of every interval from one call per control tick (BatchSimulation.
+        # step_recorded: the same bits as the per-interval loop below)
+        eul_rad = [sim.euler_rad[np.newaxis]]
+        ground = [sim.on_ground[np.newaxis]]
+    else:
+        eul = [np.degrees(sim.euler_rad)]
+        ground = [sim.on_ground.copy()]
     for k in range(n_ctrl):
         dead = control(
             k,
@@ -163,17 +171,29 @@ def fly(
             -sim.position_ned_m[:, 2],
             -sim.velocity_ned_m_s[:, 2],
         )
-        for _ in range(n_sub):
-            sim.step(w, alpha, rec)
-            ts_rec.append(sim.time_s)
-            eul.append(np.degrees(sim.euler_rad))
-            ground.append(sim.on_ground.copy())
+        if batched:
+            t_k, e_k, g_k = sim.step_recorded(w, alpha, rec, n_sub)
+            ts_rec.extend(t_k.tolist())
+            eul_rad.append(e_k)
+            ground.append(g_k)
+        else:
+            for _ in range(n_sub):
+                sim.step(w, alpha, rec)
+                ts_rec.append(sim.time_s)
+                eul.append(np.degrees(sim.euler_rad))
+                ground.append(sim.on_ground.copy())
         if progress is not None:
             progress((k + 1) / n_ctrl)
+    if batched:
+        euler_deg = np.degrees(np.concatenate(eul_rad))
+        contact = np.concatenate(ground)
+    else:
+        euler_deg = np.array(eul)
+        contact = np.array(ground)
     return {
         "t": np.array(ts_rec),
-        "euler_deg": np.array(eul),
-        "ground": np.array(ground),
+        "euler_deg": euler_deg,
+        "ground": contact,
         "refused": dead.copy(),
     }
 

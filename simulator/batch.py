@@ -23,6 +23,27 @@ from simulator.frames import euler_from_quat
 from simulator.params import SimParams, pack
 from simulator.simulation import SimulationDiverged, initial_state
 from simulator.trim import hover_trim
+from trirotor_jit import cached_njit
+
+
+@cached_njit
+def _euler_rows(blocks, row, w, n, out):  # pragma: no cover - compiled
+    """ZYX Euler angles of vehicles 0..n-1 into ``out`` (n, 3) [rad], from the quaternion
+    rows ``row``..``row + 3`` of the blocks (``w`` lanes each): frames.euler_from_quat's
+    operations in its order, and the same libm atan2 / asin (so the same bits; tested)."""
+    for i in range(n):
+        b = i // w
+        lane = i - b * w
+        qw = blocks[b, row * w + lane]
+        qx = blocks[b, (row + 1) * w + lane]
+        qy = blocks[b, (row + 2) * w + lane]
+        qz = blocks[b, (row + 3) * w + lane]
+        out[i, 0] = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+        s = 2.0 * (qw * qy - qz * qx)
+        s = s if s < 1.0 else 1.0  # max(-1.0, min(1.0, s)), NaN included
+        s = s if s > -1.0 else -1.0
+        out[i, 1] = math.asin(s)
+        out[i, 2] = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 class BatchSimulation:
@@ -124,6 +145,36 @@ class BatchSimulation:
 
     def step(self, w_ref_rad_s, alpha_cmd_rad, dt_s: float) -> None:
         """Advance all vehicles by dt_s [s]: w_ref_rad_s (n, 3) [rad/s], alpha_cmd_rad (n,)."""
+        self._advance(self._inputs(w_ref_rad_s, alpha_cmd_rad, dt_s))
+
+    def step_recorded(
+        self, w_ref_rad_s, alpha_cmd_rad, dt_s: float, count: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``count`` calls of :meth:`step` with the same commands, recording after each one:
+        the times (count,) [s], Euler angles (count, n, 3) [rad] and ground contact (count, n),
+        as :attr:`time_s`, :attr:`euler_rad` and :attr:`on_ground` read them, bit for bit (a
+        sweep's dense record without a Python round trip per interval). A step whose state
+        becomes non-finite is rolled back and raises SimulationDiverged, the ones before it
+        kept, as with the calls one by one."""
+        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
+            raise ValueError(f"count: expected a positive integer, got {count!r}")
+        times = np.empty(count)
+        euler = np.empty((count, self.n, 3))
+        ground = np.empty((count, self.n), dtype=bool)
+        nsub = self._inputs(w_ref_rad_s, alpha_cmd_rad, dt_s)
+        gcol = slice((VK.R_X + L.X_GROUND) * VK.W, (VK.R_X + L.X_GROUND + 1) * VK.W)
+        for j in range(count):
+            self._advance(nsub)
+            times[j] = self.time_s
+            if VK.EXACT:
+                _euler_rows(self._blocks, VK.R_X + L.X_QW, VK.W, self.n, euler[j])
+            else:
+                euler[j] = self.euler_rad
+            ground[j] = self._blocks[:, gcol].reshape(-1)[: self.n] > 0.5
+        return times, euler, ground
+
+    def _inputs(self, w_ref_rad_s, alpha_cmd_rad, dt_s) -> int:
+        """Check a step's arguments and write the commands; returns the physics substeps."""
         d = float(dt_s)
         if not math.isfinite(d) or d <= 0.0:
             raise ValueError(f"dt_s: must be finite and > 0, got {dt_s!r}")
@@ -142,6 +193,11 @@ class BatchSimulation:
             raise ValueError("alpha_cmd_rad: must be finite")
         self._put(VK.R_U + L.U_WREF0, w)
         self._put(VK.R_U + L.U_ALPHA_CMD, a)
+        return nsub
+
+    def _advance(self, nsub: int) -> None:
+        """nsub physics steps (the inputs are read, never written), rolled back if a state
+        became non-finite."""
         xrows = slice(VK.R_X * VK.W, (VK.R_X + L.NX) * VK.W)
         before = self._blocks[:, xrows].copy()
         if VK.EXACT:
@@ -230,4 +286,11 @@ class BatchSimulation:
 
     @property
     def euler_rad(self) -> np.ndarray:
-        return np.array([euler_from_quat(q) for q in self._get(VK.R_X + L.X_QW, 4)])
+        """ZYX Euler angles (n, 3) [rad]: frames.euler_from_quat of every vehicle, in one
+        compiled call (the Python loop of it is kept where SVML could vectorise libm calls
+        differently, as the physics does: vkernel.EXACT)."""
+        if not VK.EXACT:
+            return np.array([euler_from_quat(q) for q in self._get(VK.R_X + L.X_QW, 4)])
+        out = np.empty((self.n, 3))
+        _euler_rows(self._blocks, VK.R_X + L.X_QW, VK.W, self.n, out)
+        return out

@@ -36,6 +36,7 @@ def warm() -> float:
         sim.sensors()
     b = BatchSimulation(load_params("realistic"), 2)
     b.step(np.zeros((2, 3)), np.zeros(2), 0.001)
+    b.euler_rad  # noqa: B018 - compiles the Euler readout
     dx = np.empty(L.NX)
     derivative(sim.state_vector(), sim.input_vector(), b._p[0], dx)
     return time.perf_counter() - t0

@@ -85,3 +85,67 @@ def test_batch_faults_match_single_runs():
     assert b.alpha_rad[0] == 0.2 and b.alpha_rad[1] != 0.2
     with pytest.raises(ValueError, match="servo limit"):
         b.set_servo_stuck([3.0, np.nan])
+
+
+def test_euler_readout_is_euler_from_quat_bit_for_bit():
+    """BatchSimulation.euler_rad (one compiled call) gives frames.euler_from_quat's bits for
+    every vehicle: random attitudes over several blocks, and attitudes at and near the pitch
+    singularity (where the asin argument is clamped)."""
+    from simulator import layout as L
+    from simulator import vkernel as VK
+    from simulator.frames import euler_from_quat
+
+    rng = np.random.default_rng(11)
+    n = 2 * VK.W + 7
+    q = rng.normal(size=(n, 4))
+    h = np.sqrt(0.5)
+    q[:8] = [
+        [h, 0.0, h, 0.0],
+        [h, 0.0, -h, 0.0],
+        [0.5, 0.5, 0.5, -0.5],
+        [0.5, -0.5, 0.5, 0.5],
+        [h, 1e-9, h, 1e-9],
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+        [0.0, 1.0, 0.0, 0.0],
+    ]
+    q /= np.linalg.norm(q, axis=1)[:, None]
+    batch = BatchSimulation(load_params("paper"), n)
+    batch._put(VK.R_X + L.X_QW, q)
+    want = np.array([euler_from_quat(v) for v in q])
+    got = batch.euler_rad
+    assert got.shape == (n, 3)
+    assert np.array_equal(got, want)
+
+
+def test_step_recorded_is_the_steps_one_by_one():
+    """step_recorded(w, a, dt, count) == count step() calls, reading time_s, euler_rad and
+    on_ground after each: the same bits, also for a vehicle that falls onto the ground."""
+    p = load_params("paper")
+    n = 3
+    t = hover_trim(p)
+    sims = []
+    for _ in range(2):
+        s = BatchSimulation(p, n)
+        s.reset(
+            position_ned_m=[[0.0, 0.0, -10.0], [0.0, 0.0, -0.05], [0.0, 0.0, -5.0]],
+            euler_rad=[[0.05, -0.02, 0.3], [0.0, 0.0, 0.0], [-0.04, 0.03, -1.0]],
+            on_ground=False,
+            motors_at_hover=True,
+        )
+        sims.append(s)
+    w = np.array([t.w_rad_s * 1.01, np.zeros(3), t.w_rad_s * 0.99])
+    alpha = np.array([t.alpha_rad, 0.0, -t.alpha_rad])
+    times, euler, ground = sims[0].step_recorded(w, alpha, 0.005, 40)
+    one = sims[1]
+    for j in range(40):
+        one.step(w, alpha, 0.005)
+        assert times[j] == one.time_s
+        assert np.array_equal(euler[j], one.euler_rad)
+        assert np.array_equal(ground[j], one.on_ground)
+    assert np.array_equal(sims[0].state_matrix(), one.state_matrix())
+    assert ground[-1].tolist() == [False, True, False]  # the ground branch was recorded
+    with pytest.raises(ValueError, match="count"):
+        sims[0].step_recorded(w, alpha, 0.005, 0)
+    with pytest.raises(ValueError, match="w_ref_rad_s"):
+        sims[0].step_recorded(-w, alpha, 0.005, 2)
