@@ -9,16 +9,19 @@ byte kept), prepend the 10-byte header with the link's sequence, and the X.25 CR
 (CRC-16/MCRF4XX over header-after-magic + payload + CRC_EXTRA) from ``fastcrc``'s compiled
 kernel, the one pymavlink itself uses, or a 256-entry table when that is not installed.
 
-The layout of a class is read from pymavlink's own class metadata (``ordered_fieldnames``,
-``array_lengths``, ``unpacker``, ``crc_extra``) and checked once against ``msg.pack`` on the
-first message of that class; a class whose frame differs (another pymavlink's code generator,
-a subclass with its own ``pack``) or that is not a dialect class stays on pymavlink's path.
+The layout of a class (of any pymavlink dialect module: ``development`` for most services,
+``all`` for the mission protocol) is read from pymavlink's own class metadata
+(``ordered_fieldnames``, ``array_lengths``, ``unpacker``, ``crc_extra``) and checked once
+against ``msg.pack`` on the first message of that class; a class whose frame differs (another
+pymavlink's code generator, a subclass with its own ``pack``) or that is not a dialect class
+stays on pymavlink's path.
 Signed frames always take pymavlink's path (:class:`autopilot.mavlink.codec.Encoder` decides).
 """
 
 from __future__ import annotations
 
 import struct
+import sys
 from collections.abc import Callable
 from operator import attrgetter
 from typing import Any
@@ -128,7 +131,9 @@ def _values_getter(cls: type, msg: Any) -> Callable[[Any], Any] | None:
 
 def _build(msg: Any) -> Layout | None:
     cls = type(msg)
-    if M.mavlink_map.get(getattr(cls, "id", -1)) is not cls:
+    dialect = sys.modules.get(cls.__module__)
+    known = getattr(dialect, "mavlink_map", None)
+    if not isinstance(known, dict) or known.get(getattr(cls, "id", -1)) is not cls:
         return None  # not a generated dialect class (e.g. codec.ProtocolVersionMessage)
     values = _values_getter(cls, msg)
     return None if values is None else Layout(cls, values)

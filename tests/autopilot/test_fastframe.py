@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from autopilot.mavlink import fastframe
-from autopilot.mavlink.codec import Decoder, Encoder, M, ProtocolVersionMessage, _clamp_float_fields
+from autopilot.mavlink.codec import Encoder, M, ProtocolVersionMessage, _clamp_float_fields
 from autopilot.mavlink.telemetry import TelemetryService
 
 from .conftest import run
@@ -147,13 +147,28 @@ def _expected(msg, name: str, ftype: str):
 
 @pytest.mark.parametrize("mode", ["random", "special", "zero"])
 def test_every_dialect_message_frames_bit_identically_and_decodes_back(mode):
+    _check_dialect(DIALECT, mode, reps=4)
+
+
+def test_the_all_dialects_messages_too():
+    """The mission service builds its messages from pymavlink's ``all`` dialect."""
+    from pymavlink.dialects.v20 import all as everything
+
+    classes = sorted(everything.mavlink_map.values(), key=lambda c: c.id)
+    for mode in ("random", "special"):
+        _check_dialect(classes, mode, reps=1, dialect=everything)
+
+
+def _check_dialect(classes, mode: str, reps: int, dialect=M) -> None:
+    """Encoder frames == pymavlink's ``pack`` frames for random messages of ``classes``, and
+    ``dialect``'s parser decodes them back to the values sent."""
     rng = np.random.default_rng(13)
     enc = Encoder(42, 1)
     ref_mav = M.MAVLink(None, srcSystem=42, srcComponent=1)
-    dec = Decoder()
+    parser = dialect.MAVLink(None)
     checked = 0
-    for rep in range(4):
-        for cls in DIALECT:
+    for rep in range(reps):
+        for cls in classes:
             msg = _message(cls, rng, mode)
             ref_mav.seq = enc.mav.seq
             try:
@@ -164,16 +179,15 @@ def test_every_dialect_message_frames_bit_identically_and_decodes_back(mode):
                 continue
             got = enc.encode(msg)
             assert got == want, f"{cls.msgname} (rep {rep}): {got.hex()} != {want.hex()}"
-            (back,) = dec.feed(got)
+            (back,) = parser.parse_buffer(got)
             assert back.get_msgId() == cls.id and back.get_seq() == want[4]
             for name, ftype in zip(cls.fieldnames, cls.fieldtypes, strict=True):
                 assert _same(getattr(back, name), _expected(msg, name, ftype)), (
                     f"{cls.msgname}.{name}: {getattr(back, name)!r} vs {getattr(msg, name)!r}"
                 )
             checked += 1
-    assert checked >= 3 * len(DIALECT)  # the fast path really ran on nearly every class
+    assert checked >= 0.75 * reps * len(classes)  # the fast path really ran on most classes
     assert enc.fast_frames == enc.frames == checked
-    assert dec.counters.dropped == 0
 
 
 def test_sequence_wraps_and_interleaves_with_pymavlinks_path_on_one_link():
