@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -48,30 +49,33 @@ def load() -> str:
         return "n/a"
 
 
-def _campaign(n: int, seed: int):
+def _campaign(preset: str, n: int, seed: int):
     from research import sweep
 
-    return sweep.draw("paper", n, seed, sweep.Spread())
+    return sweep.draw(preset, n, seed, sweep.Spread())
 
 
 def bench_fly(a) -> None:
     from research import sweep
 
-    base, params, e0, tq, _ = _campaign(a.n, a.seed)
+    base, params, e0, tq, _ = _campaign(a.preset, a.n, a.seed)
     dopts = {"integral": True} if a.integral else None
 
     def run(batched: bool):
         t0 = time.perf_counter()
+        c0 = time.process_time()
         out = sweep.fly(
             a.controller, base, params, e0, tq, a.ts, a.duration, 0.005,
             design_options=dopts, batched=batched,
         )  # fmt: skip
+        cpu[batched].append(time.process_time() - c0)
         return time.perf_counter() - t0, out
 
     # warm: compile or load every kernel both paths use
     sweep.fly(a.controller, base, params[:1], e0[:1], tq[:1], a.ts, a.ts, 0.005, batched=True)
     sweep.fly(a.controller, base, params[:1], e0[:1], tq[:1], a.ts, a.ts, 0.005, batched=False)
     times: dict[bool, list[float]] = {True: [], False: []}
+    cpu: dict[bool, list[float]] = {True: [], False: []}
     loads = [load()]
     same = True
     for _ in range(a.runs):
@@ -83,33 +87,38 @@ def bench_fly(a) -> None:
         loads.append(load())
     vs = a.n * a.duration
     print(
-        f"research.sweep.fly, {a.controller}{' integral' if a.integral else ''}, paper preset, "
-        f"N = {a.n}, {a.duration:g} s at Ts {a.ts:g} s, recording every 5 ms; "
+        f"research.sweep.fly, {a.controller}{' integral' if a.integral else ''}, "
+        f"{a.preset} preset, N = {a.n}, {a.duration:g} s at Ts {a.ts:g} s, recording every 5 ms; "
         f"{a.runs} interleaved runs each, median"
     )
     for batched, label in ((False, "one FlightControl per vehicle"), (True, "batched")):
         m = statistics.median(times[batched])
         print(
             f"  {label:30s} {m:7.3f} s  {vs / m:8.1f} vehicle-s/s  "
-            f"(min {min(times[batched]):.3f}, max {max(times[batched]):.3f})"
+            f"(min {min(times[batched]):.3f}, max {max(times[batched]):.3f}); "
+            f"CPU {statistics.median(cpu[batched]):.3f} s"
         )
     m0, m1 = statistics.median(times[False]), statistics.median(times[True])
-    print(f"  speed-up {m0 / m1:.2f}x; results bit-identical: {same}")
+    c0, c1 = statistics.median(cpu[False]), statistics.median(cpu[True])
+    print(f"  speed-up {m0 / m1:.2f}x wall, {c0 / c1:.2f}x CPU; results bit-identical: {same}")
     print(f"  load average during the runs: {' | '.join(loads)}")
 
 
 def bench_cli(a) -> None:
     trees = [REPO] + ([Path(b).resolve() for b in a.base] if a.base else [])
     argv = [
-        "--n", str(a.n), "--seed", str(a.seed), "--controller", a.controller, "--workers", "0",
+        "--n", str(a.n), "--seed", str(a.seed), "--preset", a.preset, "--controller",
+        a.controller, "--workers", "0",
     ]  # fmt: skip
     if a.integral:
         argv.append("--integral")
     tmp = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
 
-    def run(tree: Path, out: Path) -> float:
+    def run(tree: Path, out: Path) -> tuple[float, float]:
+        """Wall time and CPU time (user + system) of one run [s]."""
         env = dict(os.environ, TRIROTOR_CACHE_DIR=str(tree / ".cache" / "numba"))
         env.pop("NUMBA_CACHE_DIR", None)
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         subprocess.run(
             [sys.executable, "-m", "research.sweep", *argv, "--out", str(out)],
@@ -119,26 +128,33 @@ def bench_cli(a) -> None:
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
-        return time.perf_counter() - t0
+        wall = time.perf_counter() - t0
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
     for t in trees:  # warm each checkout's cache (untimed)
         run(t, tmp / "warm")
     times: dict[Path, list[float]] = {t: [] for t in trees}
+    cpu: dict[Path, list[float]] = {t: [] for t in trees}
     loads = [load()]
     for r in range(a.runs):
         for j, t in enumerate(trees):
-            times[t].append(run(t, tmp / f"t{j}-r{r}"))
+            wall, c = run(t, tmp / f"t{j}-r{r}")
+            times[t].append(wall)
+            cpu[t].append(c)
         loads.append(load())
     print(f"trirotor-sweep {' '.join(argv)} --out DIR: {a.runs} interleaved runs each, median")
     for t in trees:
         m = statistics.median(times[t])
         print(
             f"  {t!s:30s} {m:7.2f} s wall  {a.n * 5.0 / m:8.1f} vehicle-s/s  "
-            f"(min {min(times[t]):.2f}, max {max(times[t]):.2f})"
+            f"(min {min(times[t]):.2f}, max {max(times[t]):.2f}); "
+            f"CPU {statistics.median(cpu[t]):.2f} s"
         )
     if len(trees) > 1:
         m = [statistics.median(times[t]) for t in trees]
-        print(f"  {trees[1]} / {trees[0]}: {m[1] / m[0]:.2f}x")
+        c = [statistics.median(cpu[t]) for t in trees]
+        print(f"  {trees[1]} / {trees[0]}: {m[1] / m[0]:.2f}x wall, {c[1] / c[0]:.2f}x CPU")
 
         def js(j: int) -> dict:
             d = json.loads((tmp / f"t{j}-r0" / "sweep.json").read_text())
@@ -172,7 +188,7 @@ def bench_profile(a) -> None:
 
     SB.VK.advance_blocks = timed("physics kernel", VK.advance_blocks)
     SB._euler_rows = timed("euler readout", SB._euler_rows)
-    base, params, e0, tq, _ = _campaign(a.n, a.seed)
+    base, params, e0, tq, _ = _campaign(a.preset, a.n, a.seed)
     names = ("setup", "control ticks", "physics kernel", "euler readout", "other")
     parts: dict[str, list[float]] = {k: [] for k in names}
     walls = []
@@ -211,8 +227,9 @@ def bench_profile(a) -> None:
             for k in names:
                 parts[k].append(acc[k])
     print(
-        f"batched fly, {a.controller}, N = {a.n}, {a.duration:g} s at Ts {a.ts:g} s, "
-        f"recording every 5 ms; median of {a.runs} runs: {statistics.median(walls) * 1e3:.1f} ms"
+        f"batched fly, {a.controller}, {a.preset} preset, N = {a.n}, {a.duration:g} s at "
+        f"Ts {a.ts:g} s, recording every 5 ms; median of {a.runs} runs: "
+        f"{statistics.median(walls) * 1e3:.1f} ms"
     )
     total = statistics.median(walls)
     for k, v in parts.items():
@@ -231,10 +248,13 @@ def main() -> int:
     ap.add_argument("--controller", default="fhybrid")
     ap.add_argument("--integral", action="store_true")
     ap.add_argument("--runs", type=int, default=5)
-    ap.add_argument("--ts", type=float, default=0.2)
+    ap.add_argument("--preset", choices=("paper", "realistic"), default="paper")
+    ap.add_argument("--ts", type=float, default=None, help="default 0.2 (paper), 0.01 (realistic)")
     ap.add_argument("--duration", type=float, default=5.0)
     ap.add_argument("--base", action="append", default=[], help="another checkout (cli mode)")
     a = ap.parse_args()
+    if a.ts is None:
+        a.ts = 0.2 if a.preset == "paper" else 0.01
     {"fly": bench_fly, "cli": bench_cli, "profile": bench_profile}[a.mode](a)
     return 0
 

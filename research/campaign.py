@@ -48,10 +48,12 @@ from pathlib import Path
 
 import numpy as np
 
-DEFAULT_CHUNK = 16
-"""Vehicles per task: small enough to balance two workers on a 256-vehicle campaign and to
-bound a worker's memory (the dense flight of a chunk), large enough that the batch kernel's
-blocks fill and the per-task overhead (~10 ms) stays small."""
+DEFAULT_CHUNK = 32
+"""Vehicles per task: small enough to balance two workers on a 256-vehicle campaign (8 tasks)
+and to bound a worker's memory (the dense flight of a chunk), large enough that the batch
+kernel's blocks fill (simulator.vkernel.W = 32 lanes) and the per-task and per-tick overheads
+(design, construction, one compiled controller call per tick) spread over enough vehicles
+(measured in docs/CONTROL.md, "The sweep's batched controllers")."""
 
 FORMAT = 1
 """Version of the chunk files' layout (a change makes old chunks unusable, not wrong)."""

@@ -3,12 +3,13 @@
 N vehicles are drawn around a preset (inertia, mass, rotor lag, initial attitude, a constant
 disturbance torque), all seeded from one integer, and flown with each controller (F-Hybrid, the
 adaptive RST, the fixed RST, the cascaded PID), all designed on the *nominal* preset, on the
-batch simulator (simulator.batch.BatchSimulation: every vehicle runs the single-vehicle
-kernel). The report gives, per controller, how many vehicles crashed, settled (all axes, and
-within the paper's 1.5 s), still oscillate at the end (> 0.1 deg peak-to-peak over the last
-second on any axis), and the spread of settling time, overshoot and steady-state error per
-attitude axis (metric definitions: research.paper.signal_metrics), plus box plots of the
-settling times (PNG).
+batch simulator (simulator.batch.BatchSimulation: the single-vehicle physics, vectorised across
+vehicles) with the batched controllers (autopilot.control.batch.BatchFlightControl:
+FlightControl's sample for every vehicle in one compiled call per tick). The report gives,
+per controller, how many vehicles crashed, settled (all axes, and within the paper's 1.5 s),
+still oscillate at the end (> 0.1 deg peak-to-peak over the last second on any axis), and the
+spread of settling time, overshoot and steady-state error per attitude axis (metric
+definitions: research.paper.signal_metrics), plus box plots of the settling times (PNG).
 
     trirotor-sweep --n 64 --preset paper --seed 1 --out sweep/
 
