@@ -60,7 +60,7 @@ class Encoder:
         ``clamped_fields``; NaN stays NaN. struct would otherwise refuse the whole frame.
 
         Unsigned frames of dialect messages are framed by :mod:`~autopilot.mavlink.fastframe`
-        (the same bytes as pymavlink's ``pack``, a quarter of its cost); signed frames and other
+        (the same bytes as pymavlink's ``pack`` at 30-40 % of its cost); signed frames and other
         classes by pymavlink."""
         mav = self.mav
         if not mav.signing.sign_outgoing:

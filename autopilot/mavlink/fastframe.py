@@ -1,7 +1,8 @@
 """MAVLink 2 frames for unsigned links without pymavlink's per-frame overhead, bit-identical.
 
 pymavlink's ``msg.pack(mav)`` builds a header object, three bytearrays and two CRC passes per
-frame (~25 us on this machine, most of a telemetry frame's cost at simulated-time rates). For a
+frame (11-25 us on this machine, the largest part of a telemetry frame's cost at simulated-time
+rates, TEL_WALL_CAP = 0). For a
 dialect message this module does the same work once per message *class* (the payload's
 ``struct.Struct`` in wire order, the message id bytes, the CRC_EXTRA byte) and per frame only:
 struct-pack the fields, strip the payload's trailing zeros (MAVLink 2 truncation, at least one
