@@ -15,8 +15,8 @@ and, with ``--base``, in another one (e.g. the commit before the batch: ``git wo
 /tmp/base COMMIT``), interleaved, each with its own numba cache (``CHECKOUT/.cache/numba``) and
 an untimed first run to warm it; prints the medians and whether the sweep.json files are equal.
 
-``profile``: where one batched ``fly`` spends its time: the physics steps, the control ticks
-(state readout + controller), and the recording of the Euler angles per substep.
+``profile``: where one batched ``fly`` spends its time: setup, the control ticks (state
+readout + controller), the physics kernel, the Euler-angle readout of the record, the rest.
 
 The load average is printed with every figure (the machine is shared); a figure is a median,
 never the best run.
@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -48,30 +49,33 @@ def load() -> str:
         return "n/a"
 
 
-def _campaign(n: int, seed: int):
+def _campaign(preset: str, n: int, seed: int):
     from research import sweep
 
-    return sweep.draw("paper", n, seed, sweep.Spread())
+    return sweep.draw(preset, n, seed, sweep.Spread())
 
 
 def bench_fly(a) -> None:
     from research import sweep
 
-    base, params, e0, tq, _ = _campaign(a.n, a.seed)
+    base, params, e0, tq, _ = _campaign(a.preset, a.n, a.seed)
     dopts = {"integral": True} if a.integral else None
 
     def run(batched: bool):
         t0 = time.perf_counter()
+        c0 = time.process_time()
         out = sweep.fly(
             a.controller, base, params, e0, tq, a.ts, a.duration, 0.005,
             design_options=dopts, batched=batched,
         )  # fmt: skip
+        cpu[batched].append(time.process_time() - c0)
         return time.perf_counter() - t0, out
 
     # warm: compile or load every kernel both paths use
     sweep.fly(a.controller, base, params[:1], e0[:1], tq[:1], a.ts, a.ts, 0.005, batched=True)
     sweep.fly(a.controller, base, params[:1], e0[:1], tq[:1], a.ts, a.ts, 0.005, batched=False)
     times: dict[bool, list[float]] = {True: [], False: []}
+    cpu: dict[bool, list[float]] = {True: [], False: []}
     loads = [load()]
     same = True
     for _ in range(a.runs):
@@ -83,33 +87,38 @@ def bench_fly(a) -> None:
         loads.append(load())
     vs = a.n * a.duration
     print(
-        f"research.sweep.fly, {a.controller}{' integral' if a.integral else ''}, paper preset, "
-        f"N = {a.n}, {a.duration:g} s at Ts {a.ts:g} s, recording every 5 ms; "
+        f"research.sweep.fly, {a.controller}{' integral' if a.integral else ''}, "
+        f"{a.preset} preset, N = {a.n}, {a.duration:g} s at Ts {a.ts:g} s, recording every 5 ms; "
         f"{a.runs} interleaved runs each, median"
     )
     for batched, label in ((False, "one FlightControl per vehicle"), (True, "batched")):
         m = statistics.median(times[batched])
         print(
             f"  {label:30s} {m:7.3f} s  {vs / m:8.1f} vehicle-s/s  "
-            f"(min {min(times[batched]):.3f}, max {max(times[batched]):.3f})"
+            f"(min {min(times[batched]):.3f}, max {max(times[batched]):.3f}); "
+            f"CPU {statistics.median(cpu[batched]):.3f} s"
         )
     m0, m1 = statistics.median(times[False]), statistics.median(times[True])
-    print(f"  speed-up {m0 / m1:.2f}x; results bit-identical: {same}")
+    c0, c1 = statistics.median(cpu[False]), statistics.median(cpu[True])
+    print(f"  speed-up {m0 / m1:.2f}x wall, {c0 / c1:.2f}x CPU; results bit-identical: {same}")
     print(f"  load average during the runs: {' | '.join(loads)}")
 
 
 def bench_cli(a) -> None:
     trees = [REPO] + ([Path(b).resolve() for b in a.base] if a.base else [])
     argv = [
-        "--n", str(a.n), "--seed", str(a.seed), "--controller", a.controller, "--workers", "0",
+        "--n", str(a.n), "--seed", str(a.seed), "--preset", a.preset, "--controller",
+        a.controller, "--workers", "0",
     ]  # fmt: skip
     if a.integral:
         argv.append("--integral")
     tmp = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
 
-    def run(tree: Path, out: Path) -> float:
+    def run(tree: Path, out: Path) -> tuple[float, float]:
+        """Wall time and CPU time (user + system) of one run [s]."""
         env = dict(os.environ, TRIROTOR_CACHE_DIR=str(tree / ".cache" / "numba"))
         env.pop("NUMBA_CACHE_DIR", None)
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         subprocess.run(
             [sys.executable, "-m", "research.sweep", *argv, "--out", str(out)],
@@ -119,26 +128,33 @@ def bench_cli(a) -> None:
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
-        return time.perf_counter() - t0
+        wall = time.perf_counter() - t0
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
     for t in trees:  # warm each checkout's cache (untimed)
         run(t, tmp / "warm")
     times: dict[Path, list[float]] = {t: [] for t in trees}
+    cpu: dict[Path, list[float]] = {t: [] for t in trees}
     loads = [load()]
     for r in range(a.runs):
         for j, t in enumerate(trees):
-            times[t].append(run(t, tmp / f"t{j}-r{r}"))
+            wall, c = run(t, tmp / f"t{j}-r{r}")
+            times[t].append(wall)
+            cpu[t].append(c)
         loads.append(load())
     print(f"trirotor-sweep {' '.join(argv)} --out DIR: {a.runs} interleaved runs each, median")
     for t in trees:
         m = statistics.median(times[t])
         print(
             f"  {t!s:30s} {m:7.2f} s wall  {a.n * 5.0 / m:8.1f} vehicle-s/s  "
-            f"(min {min(times[t]):.2f}, max {max(times[t]):.2f})"
+            f"(min {min(times[t]):.2f}, max {max(times[t]):.2f}); "
+            f"CPU {statistics.median(cpu[t]):.2f} s"
         )
     if len(trees) > 1:
         m = [statistics.median(times[t]) for t in trees]
-        print(f"  {trees[1]} / {trees[0]}: {m[1] / m[0]:.2f}x")
+        c = [statistics.median(cpu[t]) for t in trees]
+        print(f"  {trees[1]} / {trees[0]}: {m[1] / m[0]:.2f}x wall, {c[1] / c[0]:.2f}x CPU")
 
         def js(j: int) -> dict:
             d = json.loads((tmp / f"t{j}-r0" / "sweep.json").read_text())
@@ -151,23 +167,42 @@ def bench_cli(a) -> None:
 
 
 def bench_profile(a) -> None:
-    """The batched fly's loop, stage by stage (the same calls fly makes, timed)."""
+    """The batched fly's loop, stage by stage: the same calls fly makes, timed (the physics
+    kernel and the Euler readout inside BatchSimulation.step_recorded through timing
+    wrappers, which add well under a microsecond per call)."""
+    import simulator.batch as SB
     from autopilot.control import ControlDesign, Geometry, Setpoint
     from autopilot.control.batch import BatchFlightControl
-    from simulator.batch import BatchSimulation
+    from simulator import vkernel as VK
 
-    base, params, e0, tq, _ = _campaign(a.n, a.seed)
-    parts = {"setup": [], "control ticks": [], "physics steps": [], "recording": []}
+    acc: dict[str, float] = {}
+
+    def timed(name, f):
+        def g(*args):
+            t = time.perf_counter()
+            out = f(*args)
+            acc[name] += time.perf_counter() - t
+            return out
+
+        return g
+
+    SB.VK.advance_blocks = timed("physics kernel", VK.advance_blocks)
+    SB._euler_rows = timed("euler readout", SB._euler_rows)
+    base, params, e0, tq, _ = _campaign(a.preset, a.n, a.seed)
+    names = ("setup", "control ticks", "physics kernel", "euler readout", "other")
+    parts: dict[str, list[float]] = {k: [] for k in names}
+    walls = []
     for r in range(a.runs + 1):
+        for k in names:
+            acc[k] = 0.0
         t0 = time.perf_counter()
         design = ControlDesign.from_sim_params(base, ts_s=a.ts)
         bfc = BatchFlightControl(design, Geometry.from_sim_params(base), a.n, a.controller)
-        sim = BatchSimulation(params, a.n)
+        sim = SB.BatchSimulation(params, a.n)
         sim.reset((0.0, 0.0, -10.0), (1.0, 0.0, 0.0), e0, on_ground=False, motors_at_hover=True)
         sim.set_disturbance_torque(tq)
         sp = Setpoint((0.0, 0.0, 0.0), altitude_m=10.0)
         w, alpha = np.zeros((a.n, 3)), np.zeros(a.n)
-        acc = {k: 0.0 for k in parts}
         acc["setup"] = time.perf_counter() - t0
         n_sub = round(a.ts / 0.005)
         eul, ground = [], []
@@ -180,25 +215,28 @@ def bench_profile(a) -> None:
             bfc.step(e, om, h, climb, sp)
             bfc.rotor_commands(w, alpha)
             acc["control ticks"] += time.perf_counter() - t1
-            for _ in range(n_sub):
-                t2 = time.perf_counter()
-                sim.step(w, alpha, 0.005)
-                t3 = time.perf_counter()
-                eul.append(np.degrees(sim.euler_rad))
-                ground.append(sim.on_ground.copy())
-                acc["recording"] += time.perf_counter() - t3
-                acc["physics steps"] += t3 - t2
+            _, ek, gk = sim.step_recorded(w, alpha, 0.005, n_sub)
+            eul.append(ek)
+            ground.append(gk)
+        np.degrees(np.concatenate(eul))
+        np.concatenate(ground)
+        wall = time.perf_counter() - t0
+        acc["other"] = wall - sum(acc[k] for k in names[:-1])
         if r:  # the first run warms
-            for k in parts:
+            walls.append(wall)
+            for k in names:
                 parts[k].append(acc[k])
-    total = sum(statistics.median(v) for v in parts.values())
     print(
-        f"batched fly, {a.controller}, N = {a.n}, {a.duration:g} s at Ts {a.ts:g} s, "
-        f"recording every 5 ms; median of {a.runs} runs"
+        f"batched fly, {a.controller}, {a.preset} preset, N = {a.n}, {a.duration:g} s at "
+        f"Ts {a.ts:g} s, recording every 5 ms; median of {a.runs} runs: "
+        f"{statistics.median(walls) * 1e3:.1f} ms"
     )
+    total = statistics.median(walls)
     for k, v in parts.items():
         m = statistics.median(v)
         print(f"  {k:15s} {m * 1e3:8.1f} ms  {100 * m / total:5.1f} %")
+    print("  (control ticks include the state readout; other: step_recorded's checks, input")
+    print("  writes, rollback copies and ground readout, and the loop)")
     print(f"  load average: {load()}")
 
 
@@ -210,10 +248,13 @@ def main() -> int:
     ap.add_argument("--controller", default="fhybrid")
     ap.add_argument("--integral", action="store_true")
     ap.add_argument("--runs", type=int, default=5)
-    ap.add_argument("--ts", type=float, default=0.2)
+    ap.add_argument("--preset", choices=("paper", "realistic"), default="paper")
+    ap.add_argument("--ts", type=float, default=None, help="default 0.2 (paper), 0.01 (realistic)")
     ap.add_argument("--duration", type=float, default=5.0)
     ap.add_argument("--base", action="append", default=[], help="another checkout (cli mode)")
     a = ap.parse_args()
+    if a.ts is None:
+        a.ts = 0.2 if a.preset == "paper" else 0.01
     {"fly": bench_fly, "cli": bench_cli, "profile": bench_profile}[a.mode](a)
     return 0
 
