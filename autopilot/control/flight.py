@@ -546,6 +546,12 @@ class FlightControl:
         vehicle, and adapting to it would detune the controller for take-off."""
         self.controller.freeze(frozen)
 
+    @property
+    def psi_sp_rad(self) -> float:
+        """The yaw target the controller holds now [rad] (a yaw-rate setpoint integrates it).
+        The same value as ``internals()["psi_sp_rad"]``, without building the other ~50."""
+        return float(self._psi_sp)
+
     def internals(self) -> dict[str, float]:
         """Controller internals plus targets and saturation counters."""
         d = self.controller.internals()

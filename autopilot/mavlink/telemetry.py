@@ -511,7 +511,7 @@ class TelemetryService:
         v = self.v
         sp = v.setpoint
         phi, theta = float(sp.euler_rad[0]), float(sp.euler_rad[1])
-        psi = v.fc.internals().get("psi_sp_rad", sp.euler_rad[2]) if v.fc else sp.euler_rad[2]
+        psi = v.fc.psi_sp_rad if v.fc else sp.euler_rad[2]  # 20 Hz: not all of internals()
         q = _euler_to_quat(phi, theta, float(psi))
         rate = sp.yaw_rate_rad_s if sp.yaw_rate_rad_s is not None else 0.0
         thrust = v.thrust_cmd_n / v.hover_thrust_n * self.store["MPC_THR_HOVER"]

@@ -219,6 +219,7 @@ def test_yaw_rate_setpoint_integrates():
         fc.step(m, Setpoint((0.0, 0.0, 0.0), yaw_rate_rad_s=1.0))
     # 10 samples of 0.01 s at 1 rad/s from 3.1 rad: 3.2 rad, wrapped into (-pi, pi]
     assert fc.internals()["psi_sp_rad"] == pytest.approx(3.2 - 2 * math.pi, abs=1e-9)
+    assert fc.psi_sp_rad == fc.internals()["psi_sp_rad"]
 
 
 def test_flightcontrol_refuses_bad_input():
