@@ -18,6 +18,7 @@ from gcs_tui.link import MavClient
 from gcs_tui.modes import PX4_SELECTABLE
 from gcs_tui.screens.base import LinkBanner
 from gcs_tui.screens.modals import ConfirmScreen, PromptScreen
+from gcs_tui.screens.params import ParamsScreen
 from gcs_tui.store import TelemetryStore, VehicleView
 from tests.gcs_tui.conftest import free_port
 from tests.gcs_tui.fake_vehicle import FakeVehicle
@@ -142,6 +143,7 @@ async def test_parameter_edit_shows_refusal_and_confirmation(live):
     app, vehicle = live
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("3")
+        assert await until(pilot, lambda: isinstance(app.screen, ParamsScreen))
         table = app.screen.query_one(DataTable)
         assert await until(pilot, lambda: table.row_count == 3)
         table.move_cursor(row=table.get_row_index("MPC_THR_HOVER"))
@@ -173,6 +175,7 @@ async def test_parameter_file_load_sends_only_differences(live, tmp_path):
     f.write_text("MPC_THR_HOVER 0.5\nMIS_TAKEOFF_ALT 4\nNOT_A_PARAM 1\n")
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("3")
+        assert await until(pilot, lambda: isinstance(app.screen, ParamsScreen))
         table = app.screen.query_one(DataTable)
         assert await until(pilot, lambda: table.row_count == 3)
         app.screen.load_file(f)
@@ -304,6 +307,7 @@ async def test_parameter_filter_narrows_the_table(live):
     app, _ = live
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("3")
+        assert await until(pilot, lambda: isinstance(app.screen, ParamsScreen))
         table = app.screen.query_one(DataTable)
         assert await until(pilot, lambda: table.row_count == 3)
         await pilot.press("slash", "t", "h", "r")

@@ -17,7 +17,10 @@ from textual.widgets import DataTable, Input, OptionList, Static
 from gcs_tui.app import GcsApp, in_air
 from gcs_tui.connection import parse_connection
 from gcs_tui.link import MavClient
+from gcs_tui.screens.mission import MissionScreen
 from gcs_tui.screens.modals import ConfirmScreen, PromptScreen
+from gcs_tui.screens.offboard import OffboardScreen
+from gcs_tui.screens.params import ParamsScreen
 from gcs_tui.store import TelemetryStore
 from tests.e2e.conftest import REPO, sitl_factory  # noqa: F401  (fixture)
 from tests.gcs_tui.tmux import Tmux, quoted
@@ -106,6 +109,7 @@ async def test_parameter_edit_round_trip_and_refusal(sitl_factory):  # noqa: F81
         async with app.run_test(size=SIZE) as pilot:
             assert await until(pilot, lambda: view(app).connected)
             await pilot.press("3")
+            assert await until(pilot, lambda: isinstance(app.screen, ParamsScreen))
             table = app.screen.query_one(DataTable)
             assert await until(
                 pilot, lambda: view(app).param_count and table.row_count == view(app).param_count
@@ -115,7 +119,7 @@ async def test_parameter_edit_round_trip_and_refusal(sitl_factory):  # noqa: F81
             async def edit(value: str) -> None:
                 table.move_cursor(row=table.get_row_index("MIS_TAKEOFF_ALT"))
                 await pilot.press("enter")
-                await pilot.pause(0.2)
+                assert await until(pilot, lambda: isinstance(app.screen, PromptScreen))
                 app.screen.query_one(Input).value = value
                 await pilot.press("enter")
 
@@ -128,7 +132,13 @@ async def test_parameter_edit_round_trip_and_refusal(sitl_factory):  # noqa: F81
             assert await until(pilot, lambda: "MIS_TAKEOFF_ALT" in app.store.param_meta(), 15.0)
             assert await until(pilot, lambda: table.get_cell("MIS_TAKEOFF_ALT", "units") == "m")
             await edit("1000")  # outside the vehicle's 0.5..100 m range
-            await pilot.pause(0.3)
+            assert await until(
+                pilot,
+                lambda: (
+                    isinstance(app.screen, PromptScreen)
+                    and "at most 100 m" in str(app.screen.query_one("#error", Static).render())
+                ),
+            )
             assert isinstance(app.screen, PromptScreen)
             assert "at most 100 m" in str(app.screen.query_one("#error", Static).render())
             assert "range 0.5…100 m" in str(app.screen.query_one("#details", Static).render())
@@ -147,11 +157,12 @@ async def test_mission_upload_from_a_plan_file(sitl_factory):  # noqa: F811
         async with app.run_test(size=SIZE) as pilot:
             assert await until(pilot, lambda: view(app).connected)
             await pilot.press("4")
-            await pilot.pause(0.5)
+            assert await until(pilot, lambda: isinstance(app.screen, MissionScreen))
             await pilot.press("u")
             assert await until(pilot, lambda: isinstance(app.screen, PromptScreen))
             app.screen.query_one(Input).value = str(PLAN)
             await pilot.press("enter")
+            assert await until(pilot, lambda: isinstance(app.screen, MissionScreen))
             table = app.screen.query_one(DataTable)
             assert await until(pilot, lambda: table.row_count == 4, 10.0)
             await pilot.press("g")  # make item 2 current
@@ -198,7 +209,7 @@ async def test_offboard_nudge_rolls_the_vehicle_and_leaving_stops_it(sitl_factor
         )
         roll_before = view(app).roll_deg
         await pilot.press("5")
-        await pilot.pause(0.3)
+        assert await until(pilot, lambda: isinstance(app.screen, OffboardScreen))
         await pilot.press("o")  # stream, then switch to OFFBOARD
         assert await until(pilot, lambda: view(app).mode == "OFFBOARD", 5.0)
         await pilot.press(*["right"] * 6)  # +6 degrees of roll
