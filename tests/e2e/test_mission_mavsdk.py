@@ -149,6 +149,11 @@ async def test_mavsdk_takeoff_mission_with_loiter_progress_rtl_land(sitl_factory
                 break
             await asyncio.sleep(0.05)
         assert await mission.is_mission_finished(), f"mission not finished: {progress}"
+        # The last item can be reached between the loop's progress read and its finished check
+        # (seen at load 4 with CPU burners): read the progress once more after the end.
+        p = await mission.mission_progress()
+        if (p.current, p.total) != progress[-1]:
+            progress.append((p.current, p.total))
         currents = [c for c, _ in progress]
         assert currents == sorted(currents), f"progress went backwards: {progress}"
         total = progress[-1][1]
