@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+from textual.widgets import Static
 
 from gcs_tui.app import GcsApp
 from gcs_tui.connection import parse_connection
@@ -145,6 +146,12 @@ def test_confirm_clear_mission(snap_compare, idle_client, size):
         await pilot.pause(0.1)
         app.screen.show_items(load_mission_file(DATA / "square.plan"))
         app.screen.note("4 items")  # fixed text: the auto-download's progress note varies
+        # The status line and the item marks are drawn by the screen's redraw timer; under the
+        # dialog they stay as last drawn. Wait until a redraw shows them before opening it
+        # (a draw pending at the key press was what made this snapshot depend on timing).
+        status = app.screen.query_one("#mstatus", Static)
+        assert await until(pilot, lambda: "4 items" in str(status.render()))
+        app.clear_notifications()  # the failed download's toast: its colour depends on its age
         await pilot.press("c")
         await pilot.pause(0.3)
 
