@@ -79,6 +79,8 @@ def test_mission_progress(snap_compare):
         await app.workers.wait_for_complete()
         await pilot.pause(0.1)
         app.screen.show_items(load_mission_file(DATA / "square.plan"))
+        status = app.screen.query_one("#mstatus", Static)  # drawn by the redraw timer
+        assert await until(pilot, lambda: "items on vehicle: 4" in str(status.render()))
         await pilot.pause(0.3)
 
     assert snap_compare(app, terminal_size=SIZE, run_before=show)
