@@ -162,6 +162,10 @@ def test_the_all_dialects_messages_too():
 def _check_dialect(classes, mode: str, reps: int, dialect=M) -> None:
     """Encoder frames == pymavlink's ``pack`` frames for random messages of ``classes``, and
     ``dialect``'s parser decodes them back to the values sent."""
+    # Only the dialect's own generated classes: another module may have registered a class of
+    # its own in the dialect's map (gcs_tui.mav adds COMPONENT_METADATA to pymavlink's 'all'
+    # when the whole suite is collected), and such a class rightly stays on pymavlink's path.
+    classes = [c for c in classes if c.__module__ == dialect.__name__]
     rng = np.random.default_rng(13)
     enc = Encoder(42, 1)
     ref_mav = M.MAVLink(None, srcSystem=42, srcComponent=1)
