@@ -7,6 +7,7 @@ from collections.abc import Callable
 from functools import partial
 from typing import Any, ClassVar
 
+from textual import events
 from textual.app import App, ScreenStackError
 from textual.binding import Binding, BindingType
 
@@ -137,6 +138,32 @@ class GcsApp(App):
         self.debug_raised = False  # the internals screen asked for DEBUG_VECT at 20 Hz
         self.alerts: list[str] = []  # what rang the bell (for the log and tests)
         self.redraws = 0
+
+    async def on_event(self, event: events.Event) -> None:
+        """Keys typed in one go (fast typing, a terminal read that holds several keys, a loaded
+        machine) are each routed to the focused widget as they arrive, but a binding runs only
+        once its key has bubbled back up to the app. So a key typed right after one that opens a
+        dialog ("Enter 7" on the parameter table, "t 1 2" for a take-off height, "u" and a
+        path) was routed to the screen under the dialog and came back after the dialog had
+        opened; it then ran that screen's or the app's binding (7: the sticks screen, under the
+        dialog) and never reached the dialog. Such a key is handed to the screen on top now, as
+        if typed after the dialog opened. (Its priority bindings are not run for it: none of
+        the dialogs has one for a printable key.)"""
+        if isinstance(event, events.Key):
+            try:
+                top = self.screen
+            except ScreenStackError:
+                top = None
+            if not event.is_forwarded:
+                event._gcs_routed_to = top  # type: ignore[attr-defined]
+            else:
+                routed = getattr(event, "_gcs_routed_to", None)
+                if top is not None and routed is not None and routed is not top:
+                    again = events.Key(event.key, event.character)
+                    again._gcs_routed_to = top  # type: ignore[attr-defined]
+                    (self.focused or top)._forward_event(again)
+                    return
+        await super().on_event(event)
 
     # convenience for tests and the command line
     @property

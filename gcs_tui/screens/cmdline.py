@@ -16,7 +16,7 @@ from textual.widgets import Input, RichLog
 
 from gcs_tui.cmdline import CommandError, CommandRunner, Names, complete
 from gcs_tui.context import GcsContext
-from gcs_tui.screens.modals import ConfirmScreen
+from gcs_tui.screens.modals import ConfirmScreen, type_into
 
 HISTORY_MAX = 200
 
@@ -132,11 +132,7 @@ class CommandLineScreen(ModalScreen[None]):
         self.dismiss(None)
 
     def on_key(self, event: events.Key) -> None:
-        inp = self.query_one(Input)
-        if not inp.has_focus and event.is_printable and event.character:
-            event.stop()
-            inp.focus()
-            inp.insert_text_at_cursor(event.character)
+        type_into(self.query_one(Input), event)
 
 
 def _common_prefix(words: list[str]) -> str:

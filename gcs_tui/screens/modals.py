@@ -97,6 +97,23 @@ def complete_path(value: str, suffixes: tuple[str, ...] = ()) -> str | None:
     return full if full != value else None
 
 
+def type_into(inp: Input, event: events.Key) -> None:
+    """A printable key that reached a dialog's screen and not its input (typed before the input
+    had the focus, or handed to the dialog by the app because it was typed just before the
+    dialog opened: ``GcsApp.on_event``) goes into the input as the input takes a key itself:
+    it replaces the selection (the dialog's initial value) or is inserted at the cursor. The
+    input stops every printable key it gets, so one that arrives here was never typed into it."""
+    if not (event.is_printable and event.character):
+        return
+    event.stop()
+    inp.focus()
+    selection = inp.selection
+    if selection.is_empty:
+        inp.insert_text_at_cursor(event.character)
+    else:
+        inp.replace(event.character, *selection)
+
+
 class PromptScreen(ModalScreen[str | None]):
     """One line of input; ``check`` returns an error text (shown, input kept) or ''.
 
@@ -140,12 +157,7 @@ class PromptScreen(ModalScreen[str | None]):
         inp.select_all()
 
     def on_key(self, event: events.Key) -> None:
-        inp = self.query_one(Input)
-        if not inp.has_focus and event.is_printable and event.character:
-            event.stop()
-            inp.focus()
-            inp.select_all()
-            inp.insert_text_at_cursor(event.character)
+        type_into(self.query_one(Input), event)
 
     def on_input_submitted(self, event: Input.Submitted) -> None:
         text = event.value

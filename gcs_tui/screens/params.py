@@ -27,6 +27,20 @@ from gcs_tui.store import VehicleView
 PARAM_TYPES = {1: "UINT8", 2: "INT8", 3: "UINT16", 4: "INT16", 5: "UINT32", 6: "INT32", 9: "REAL32"}
 
 
+class ParamTable(DataTable):
+    """The parameter table. Enter opens the edit dialog in its own key binding, not through a
+    ``RowSelected`` message: a message is handled only after the keys already typed behind
+    Enter, so "Enter 7" typed in one go sent the 7 to the app (screen 7, under the dialog)
+    instead of into the dialog. A click on the cursor row still edits (``RowSelected``)."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [Binding("enter", "edit_row", "edit", show=False)]
+
+    def action_edit_row(self) -> None:
+        if self.row_count and isinstance(self.screen, ParamsScreen):
+            key = self.coordinate_to_cell_key(self.cursor_coordinate).row_key
+            self.screen.edit(str(key.value))
+
+
 class ParamsScreen(GcsScreen):
     """Full parameter list, live: values update as PARAM_VALUE arrives. Units, range, default
     and description come from the vehicle's parameter metadata when it publishes them."""
@@ -47,7 +61,7 @@ class ParamsScreen(GcsScreen):
     def compose(self) -> ComposeResult:
         yield LinkBanner()
         yield Input(placeholder="filter by name ( / )", id="filter")
-        yield DataTable(id="ptable", cursor_type="row", zebra_stripes=True)
+        yield ParamTable(id="ptable", cursor_type="row", zebra_stripes=True)
         yield Static("", id="pstatus")
         yield Footer()
 
@@ -160,7 +174,10 @@ class ParamsScreen(GcsScreen):
 
     # ------------------------------------------------------------------------------ editing
     def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
-        name = str(event.row_key.value)
+        self.edit(str(event.row_key.value))  # a click on the cursor row; Enter: ParamTable
+
+    def edit(self, name: str) -> None:
+        """Open the dialog that sets ``name`` (the value is checked before it is sent)."""
         entry = self.ctx.store.param(name)
         if entry is None:
             return

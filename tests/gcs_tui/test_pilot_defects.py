@@ -10,13 +10,15 @@ import time
 from pathlib import Path
 
 import pytest
+from textual import events
 from textual.widgets import Button, DataTable, Footer, Input, OptionList, Static
 
 from gcs_tui.app import GcsApp
 from gcs_tui.connection import parse_connection
 from gcs_tui.link import MavClient
 from gcs_tui.screens.base import LinkBanner
-from gcs_tui.screens.modals import ConfirmScreen, PromptScreen
+from gcs_tui.screens.cmdline import CommandLineScreen
+from gcs_tui.screens.modals import ConfirmScreen, ModeScreen, PromptScreen
 from gcs_tui.store import TelemetryStore
 from gcs_tui.widgets.horizon import heading_tape
 from gcs_tui.widgets.panels import AttitudePanel, VehiclePanel
@@ -245,6 +247,73 @@ async def test_a_digit_typed_at_once_replaces_the_value_and_enter_never_sends_em
             app.screen.query_one("#error", Static)
         ) or "enter a number" in text_of(app.screen.query_one("#error", Static))
         assert not vehicle.of_type("PARAM_SET")
+
+
+def burst(app, *keys: str) -> None:
+    """Keys that reach the app in one go, as a terminal read holding several keys delivers
+    them (fast typing, a loaded machine): no idle between them, unlike ``pilot.press``."""
+    chars = {"enter": None, "colon": ":", "escape": None}
+    for key in keys:
+        app.post_message(events.Key(key, chars.get(key, key)))
+
+
+@pytest.mark.asyncio
+async def test_keys_typed_in_one_go_after_enter_go_into_the_value_dialog(live):
+    """Enter on the table, then 7 and 5 in the same read: the 7 used to reach the app before
+    the dialog opened and switch to screen 7 under it, leaving the old value."""
+    app, vehicle = live
+    async with app.run_test(size=(120, 40)) as pilot:
+        await pilot.press("3")
+        table = app.screen.query_one(DataTable)
+        assert await until(pilot, lambda: table.row_count == 3)
+        table.move_cursor(row=table.get_row_index("MIS_TAKEOFF_ALT"))
+        burst(app, "enter", "7", "5")
+        assert await until(
+            pilot, lambda: isinstance(app.screen, PromptScreen)
+            and app.screen.query_one(Input).value == "75",
+        )  # fmt: skip
+        assert app.current_mode == "params"
+        assert sum(isinstance(s, PromptScreen) for s in app.screen_stack) == 1
+        burst(app, "enter")
+        assert await until(
+            pilot, lambda: any(m.param_id == "MIS_TAKEOFF_ALT" and m.param_value == 75.0
+                               for m in vehicle.of_type("PARAM_SET")),
+        )  # fmt: skip
+        assert app.current_mode == "params" and not isinstance(app.screen, PromptScreen)
+
+
+@pytest.mark.asyncio
+async def test_a_takeoff_height_typed_in_one_go_goes_into_the_takeoff_dialog(live):
+    """t 1 2 in one read: the 1 and 2 used to switch to screens 1 and 2 under the dialog."""
+    app, vehicle = live
+    async with app.run_test(size=(120, 40)) as pilot:
+        assert await until(pilot, lambda: connected(app))
+        burst(app, "t", "1", "2")
+        assert await until(
+            pilot, lambda: isinstance(app.screen, PromptScreen)
+            and app.screen.query_one(Input).value == "12",
+        )  # fmt: skip
+        assert app.current_mode == "dashboard"
+        await pilot.press("escape")
+        assert await until(pilot, lambda: not isinstance(app.screen, PromptScreen))
+        assert not vehicle.of_type("COMMAND_LONG") or all(
+            m.command != 22 for m in vehicle.of_type("COMMAND_LONG")
+        )  # cancelled: no take-off went out
+
+
+@pytest.mark.asyncio
+async def test_a_command_typed_in_one_go_after_colon_goes_into_the_command_line(live):
+    """: m o d e in one read: the m used to open the mode picker, the d and e went nowhere."""
+    app, _vehicle = live
+    async with app.run_test(size=(120, 40)) as pilot:
+        assert await until(pilot, lambda: connected(app))
+        burst(app, "colon", "m", "o", "d", "e")
+        assert await until(
+            pilot, lambda: isinstance(app.screen, CommandLineScreen)
+            and app.screen.query_one(Input).value == "mode",
+        )  # fmt: skip
+        assert not any(isinstance(s, ModeScreen) for s in app.screen_stack)
+        assert app.current_mode == "dashboard"
 
 
 # ------------------------------------------------------------------ 6. small terminals
