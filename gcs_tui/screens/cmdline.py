@@ -60,7 +60,8 @@ class CommandLineScreen(ModalScreen[None]):
         with Vertical(id="cmdbox"):
             yield RichLog(id="cmdout", wrap=True, markup=False, max_lines=300)
             yield Input(placeholder=":  mode POSCTL · arm · takeoff 10 · param show MPC_* · help",
-                        id="cmdline", suggester=CommandSuggester(self._names))  # fmt: skip
+                        id="cmdline", suggester=CommandSuggester(self._names),
+                        select_on_focus=False)  # fmt: skip (modals.type_into)
 
     def on_mount(self) -> None:
         self.query_one(Input).focus()

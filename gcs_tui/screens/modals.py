@@ -102,7 +102,9 @@ def type_into(inp: Input, event: events.Key) -> None:
     had the focus, or handed to the dialog by the app because it was typed just before the
     dialog opened: ``GcsApp.on_event``) goes into the input as the input takes a key itself:
     it replaces the selection (the dialog's initial value) or is inserted at the cursor. The
-    input stops every printable key it gets, so one that arrives here was never typed into it."""
+    input stops every printable key it gets, so one that arrives here was never typed into it.
+    The input must have ``select_on_focus`` off: its Focus event can come after this key, and
+    would then select it for the next key to replace (": m o d e" became "ode")."""
     if not (event.is_printable and event.character):
         return
     event.stop()
@@ -144,7 +146,10 @@ class PromptScreen(ModalScreen[str | None]):
             yield Label(Text(self.question))
             if self.details:
                 yield Static(Text(self.details, style="grey70"), id="details")
-            yield Input(value=self.value, id="answer", suggester=self.suggester)
+            # select_on_focus off: the Focus event may come after a handed-on key (type_into) and
+            # would select it for the next key to replace; on_mount selects the initial value.
+            yield Input(value=self.value, id="answer", suggester=self.suggester,
+                        select_on_focus=False)  # fmt: skip
             yield Static("", classes="error", id="error")
             hint = "Enter accepts, Escape cancels"
             if self.suggester is not None:

@@ -444,8 +444,11 @@ async def test_upload_prompt_completes_the_path(live, tmp_path):
         await pilot.press("4", "u")
         assert await until(pilot, lambda: isinstance(app.screen, PromptScreen))
         inp = app.screen.query_one(Input)
-        inp.value = str(tmp_path / "sur")
-        inp.cursor_position = len(inp.value)
+        # typed, as a pilot does: a value set from here could come before the input's Focus
+        # event, which clears the suggestion (seen at load 7); typed keys queue behind it
+        inp.value = ""
+        await pilot.press(*str(tmp_path / "sur"))
+        assert await until(pilot, lambda: inp.value == str(tmp_path / "sur"))
         # the suggester runs in a worker: wait for its suggestion, then accept it with →
         assert await until(pilot, lambda: inp._suggestion.endswith("survey.plan"))
         await pilot.press("right")
