@@ -26,6 +26,7 @@ class FakeVehicle:
         self.limits = {"MPC_THR_HOVER": (0.1, 0.9)}
         self.ack_result = 0
         self.drop_acks = 0
+        self.drop_command: int | None = None  # drop only this command's acks (None: any)
         self.heartbeats = True
         self.armed = False
         self.landed_state = 1  # EXTENDED_SYS_STATE: on ground
@@ -105,7 +106,7 @@ class FakeVehicle:
     def _answer(self, m, upload: dict) -> None:
         t = m.get_type()
         if t == "COMMAND_LONG":
-            if self.drop_acks > 0:
+            if self.drop_acks > 0 and self.drop_command in (None, m.command):
                 self.drop_acks -= 1
                 return
             if m.command == 512 and int(m.param1) == 435:  # REQUEST_MESSAGE(AVAILABLE_MODES)

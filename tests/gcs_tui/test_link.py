@@ -73,9 +73,13 @@ def test_refusals_and_silence_become_clear_errors(pair):
     with pytest.raises(CommandRefused, match="arm refused: DENIED") as refused:
         client.commands.arm()
     assert refused.value.result == MavResult.DENIED and refused.value.may_force
-    vehicle.drop_acks = 10
+    # Another command than the arm, and only its acks dropped: failed once in a -n 3 run at
+    # load 3.5, where an ack for the arm's retransmission (or the client's own start-up
+    # requests eating the drops) answered the silent command.
+    vehicle.drop_command, vehicle.drop_acks = 176, 10
     with pytest.raises(NoAnswerError, match="no COMMAND_ACK after 3 tries"):
-        client.commands.command_long(400, (1.0,), timeout_s=0.05)
+        client.commands.command_long(176, (1.0,), timeout_s=0.05)
+    assert len([m for m in vehicle.of_type("COMMAND_LONG") if m.command == 176]) == 3
 
 
 def test_mode_change_sends_px4_main_and_sub_mode(pair):
