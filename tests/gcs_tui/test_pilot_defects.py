@@ -207,15 +207,20 @@ async def test_the_internals_screen_gives_the_debug_rate_back_when_left_and_on_q
     assert intervals(vehicle)[-1] == 0.0
 
 
+async def param_row(app, pilot, name: str) -> None:
+    """The parameter screen, its table filled, the cursor on ``name``."""
+    await pilot.press("3")
+    table = app.screen.query_one(DataTable)
+    assert await until(pilot, lambda: table.row_count == 3)
+    table.move_cursor(row=table.get_row_index(name))
+
+
 # ------------------------------------------------------------------ 5. parameters
 @pytest.mark.asyncio
 async def test_parameter_refusal_shows_the_vehicles_reason(live):
     app, _vehicle = live
     async with app.run_test(size=(120, 40)) as pilot:
-        await pilot.press("3")
-        table = app.screen.query_one(DataTable)
-        assert await until(pilot, lambda: table.row_count == 3)
-        table.move_cursor(row=table.get_row_index("MPC_THR_HOVER"))
+        await param_row(app, pilot, "MPC_THR_HOVER")
         await pilot.press("enter")
         assert await until(pilot, lambda: isinstance(app.screen, PromptScreen))
         app.screen.query_one(Input).value = "0.95"
@@ -229,10 +234,7 @@ async def test_parameter_refusal_shows_the_vehicles_reason(live):
 async def test_a_digit_typed_at_once_replaces_the_value_and_enter_never_sends_empty(live):
     app, vehicle = live
     async with app.run_test(size=(120, 40)) as pilot:
-        await pilot.press("3")
-        table = app.screen.query_one(DataTable)
-        assert await until(pilot, lambda: table.row_count == 3)
-        table.move_cursor(row=table.get_row_index("MIS_TAKEOFF_ALT"))
+        await param_row(app, pilot, "MIS_TAKEOFF_ALT")
         await pilot.press("enter", "7")  # no pause: the key comes with the dialog
         assert await until(pilot, lambda: isinstance(app.screen, PromptScreen))
         # the forwarded key lands once the dialog has mounted: wait for it, not for a time
@@ -263,10 +265,7 @@ async def test_keys_typed_in_one_go_after_enter_go_into_the_value_dialog(live):
     the dialog opened and switch to screen 7 under it, leaving the old value."""
     app, vehicle = live
     async with app.run_test(size=(120, 40)) as pilot:
-        await pilot.press("3")
-        table = app.screen.query_one(DataTable)
-        assert await until(pilot, lambda: table.row_count == 3)
-        table.move_cursor(row=table.get_row_index("MIS_TAKEOFF_ALT"))
+        await param_row(app, pilot, "MIS_TAKEOFF_ALT")
         burst(app, "enter", "7", "5")
         assert await until(
             pilot, lambda: isinstance(app.screen, PromptScreen)
