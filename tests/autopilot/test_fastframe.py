@@ -208,6 +208,10 @@ def test_sequence_wraps_and_interleaves_with_pymavlinks_path_on_one_link():
 
 
 def test_clamped_floats_are_counted_on_the_fast_path():
+    # The class is admitted to the fast path by its first packable message (a first message
+    # with out-of-range floats decides nothing, see layout_of). Which test encodes the
+    # process's first ATTITUDE_TARGET depends on how xdist spreads the tests, so admit it here.
+    Encoder(1).encode(M.MAVLink_attitude_target_message(5, 0, [1.0, 0, 0, 0], 0, 0, 0, 0.5))
     enc = Encoder(1)
     msg = M.MAVLink_attitude_target_message(5, 0, [1.0, 1e40, -1e300, 0.0], 1e52, -2e39, 0.5, 0.25)
     ref = M.MAVLink(None, srcSystem=1, srcComponent=1)
