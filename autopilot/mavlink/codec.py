@@ -64,7 +64,7 @@ class Encoder:
         classes by pymavlink."""
         mav = self.mav
         if not mav.signing.sign_outgoing:
-            lay = layout_of(msg)
+            lay = layout_of(msg, _clamp_float_fields)
             if lay is not None:
                 try:
                     payload = lay.payload(msg)

@@ -21,6 +21,7 @@ Signed frames always take pymavlink's path (:class:`autopilot.mavlink.codec.Enco
 
 from __future__ import annotations
 
+import copy
 import struct
 import sys
 from collections.abc import Callable
@@ -140,12 +141,15 @@ def _build(msg: Any) -> Layout | None:
     return None if values is None else Layout(cls, values)
 
 
-def layout_of(msg: Any) -> Layout | None:
+def layout_of(msg: Any, clamp: Callable[[Any], int] | None = None) -> Layout | None:
     """The fast layout of ``msg``'s class, or None to use pymavlink's ``pack``.
 
     The first message of each class is packed both ways (sequence 0, system 1, component 1)
     and the class is admitted only if the frames are equal. A first message that cannot be
-    packed at all (out-of-range field) decides nothing: the next one is tried."""
+    packed as it is (a float beyond the float32 range) is probed as a copy with ``clamp``
+    applied (the Encoder's clamping), so the class is decided by its first message whatever
+    its values; without ``clamp``, or when even that fails, nothing is decided and the next
+    message of the class is tried."""
     cls = type(msg)
     try:
         return _layouts[cls]
@@ -154,12 +158,25 @@ def layout_of(msg: Any) -> Layout | None:
     lay = _build(msg)
     if lay is not None:
         try:
-            _PROBE.seq = 0
-            ours = lay.frame(lay.payload(msg), 0, 1, 1)
-            theirs = msg.pack(_PROBE)
+            ours, theirs = _probe(lay, msg)
+        except OverflowError:
+            if clamp is None:
+                return None
+            probe = copy.copy(msg)
+            clamp(probe)
+            try:
+                ours, theirs = _probe(lay, probe)
+            except Exception:
+                return None
         except Exception:
             return None
         if ours != theirs:
             lay = None
     _layouts[cls] = lay
     return lay
+
+
+def _probe(lay: Layout, msg: Any) -> tuple[bytes, bytes]:
+    """``msg`` framed by ``lay`` and by pymavlink, both at sequence 0 from (1, 1)."""
+    _PROBE.seq = 0
+    return lay.frame(lay.payload(msg), 0, 1, 1), msg.pack(_PROBE)

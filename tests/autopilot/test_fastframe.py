@@ -208,10 +208,6 @@ def test_sequence_wraps_and_interleaves_with_pymavlinks_path_on_one_link():
 
 
 def test_clamped_floats_are_counted_on_the_fast_path():
-    # The class is admitted to the fast path by its first packable message (a first message
-    # with out-of-range floats decides nothing, see layout_of). Which test encodes the
-    # process's first ATTITUDE_TARGET depends on how xdist spreads the tests, so admit it here.
-    Encoder(1).encode(M.MAVLink_attitude_target_message(5, 0, [1.0, 0, 0, 0], 0, 0, 0, 0.5))
     enc = Encoder(1)
     msg = M.MAVLink_attitude_target_message(5, 0, [1.0, 1e40, -1e300, 0.0], 1e52, -2e39, 0.5, 0.25)
     ref = M.MAVLink(None, srcSystem=1, srcComponent=1)
@@ -280,3 +276,17 @@ def test_every_telemetry_stream_is_fast_framed_as_pymavlink_frames_it(router, ve
 class _Commands:
     def register(self, *args) -> None:
         """TelemetryService registers its commands; none are exercised here."""
+
+
+def test_a_first_message_with_out_of_range_floats_admits_its_class():
+    """The class is decided by its first message whatever its values: before, a first
+    message beyond float32 decided nothing, so whether a later frame took the fast path
+    depended on which test (or stream) had sent that class first in the process."""
+    cls = M.MAVLink_attitude_target_message
+    fastframe._layouts.pop(cls, None)
+    enc = Encoder(1)
+    msg = cls(5, 0, [1.0, 1e40, 0.0, 0.0], 0.0, 0.0, 0.0, 0.5)
+    want = _reference(msg, M.MAVLink(None, srcSystem=1, srcComponent=1))
+    assert enc.encode(msg) == want
+    assert enc.fast_frames == 1 and enc.clamped_fields == 1
+    assert fastframe._layouts[cls] is not None
