@@ -4,8 +4,18 @@ The per-sample arithmetic (controller, tilt compensation, decoupling feedforward
 allocations, servo model) runs in one numba kernel for speed. Its oracle is recorded data, not
 a code copy: ``golden/flight_kernel.npz`` (``python -m tests.control.record_flight_golden``;
 first recorded from the Python form of the sample the kernel replaced, bit for bit equal). Same
-design, same inputs: every Actuation field and every internal must be equal bit for bit, and
+design, same inputs: every Actuation field and every internal must equal the recording, and
 refused inputs must leave the state untouched.
+
+"Equal" is bit for bit for the PID, which uses no linear algebra. The RST designs (the
+Diophantine's ``np.linalg.solve``, and the adaptive RST's re-solve with ``det``/``inv`` in the
+kernel) go through OpenBLAS/LAPACK, whose kernels are picked per CPU at run time: on the
+machine that recorded the file every case is bit for bit equal, on an AMD EPYC (OpenBLAS's
+Haswell/Zen kernels) the same code differs in the last bits of the design, up to 3e-8 relative
+in the samples of F-Hybrid and RST and 7.5e-5 in those of the adaptive RST (it identifies
+nonsense here and amplifies them). Those are compared within :data:`RTOL`; a change of the
+sample's arithmetic moves them by far more. (Within one machine everything stays bit for bit:
+tests/control/test_batch_flight.py and the speedup determinism tests compare two runs there.)
 """
 
 from __future__ import annotations
@@ -25,6 +35,22 @@ RERECORD = (
 )
 
 
+#: Relative tolerance per controller against a recording made on another CPU (see above).
+RTOL = {"pid": 0.0, "fhybrid": 1e-6, "rst": 1e-6, "arst": 1e-3}
+ATOL = 1e-12  # rad/s, rad, N m, N: far below anything physical
+
+
+def _differ(now: np.ndarray, want: np.ndarray, rtol: float) -> np.ndarray:
+    """Indices of the rows (or values) of ``now`` that are not ``want`` within ``rtol``
+    (``rtol`` 0: bit for bit, NaN equal to NaN)."""
+    now, want = np.atleast_2d(now), np.atleast_2d(want)
+    if rtol == 0.0:
+        ok = (now == want) | (np.isnan(now) & np.isnan(want))
+    else:
+        ok = np.isclose(now, want, rtol=rtol, atol=ATOL, equal_nan=True)
+    return np.flatnonzero(~np.all(ok, axis=1))
+
+
 @pytest.fixture(scope="module")
 def recorded():
     return np.load(golden.GOLDEN)
@@ -40,16 +66,16 @@ def test_compiled_sample_is_bit_identical_to_the_recording(recorded, preset, con
     name = golden.case_name(preset, controller, options)
     rows, internals = golden.run_case(preset, controller, options)
     want = recorded[f"{name}/samples"]
-    differ = np.flatnonzero(~np.all((rows == want) | (np.isnan(rows) & np.isnan(want)), axis=1))
+    rtol = RTOL[controller]
+    differ = _differ(rows, want, rtol)
     assert not len(differ), (
         f"{name}: sample {differ[0]} differs (w_ref 3, alpha, torque 3, thrust, saturated):\n"
         f"  now      {rows[differ[0]].tolist()}\n  recorded {want[differ[0]].tolist()}\n" + RERECORD
     )
     keys = sorted(internals)
     assert keys == list(recorded[f"{name}/internal_names"]), RERECORD
-    assert np.array_equal([internals[k] for k in keys], recorded[f"{name}/internal_values"]), (
-        RERECORD
-    )
+    values = np.array([internals[k] for k in keys])
+    assert not len(_differ(values, recorded[f"{name}/internal_values"], rtol)), RERECORD
     saturated = int(rows[:, 8].sum())
     assert saturated > 0  # the saturation branches were compared
     if controller in ("fhybrid", "rst"):
