@@ -261,9 +261,10 @@ def pytest_collection_modifyitems(config, items) -> None:
     """Every end-to-end test starts a real emulator (seconds each): all are ``slow``, so
     ``pytest -m "not slow"`` is the quick inner loop.
 
-    The slow tests run first (a stable sort: otherwise in collection order). With ``-n`` the
-    workers then end on short tests instead of one worker finishing a 3-minute flight alone
-    while the others idle."""
+    The slow tests run first (a stable sort: otherwise in collection order). With ``-n`` (one
+    test at a time per worker: ``--maxschedchunk=1`` in pyproject.toml) the workers then end
+    on short tests instead of one worker finishing a 3-minute flight alone while the others
+    idle."""
     for item in items:
         if item.get_closest_marker("e2e") is not None:
             item.add_marker(pytest.mark.slow)
