@@ -54,11 +54,15 @@ def mavproxy(port: int, workdir: Path) -> pexpect.spawn:
     return child
 
 
-def stop_mavproxy(child: pexpect.spawn, command: str = "exit") -> None:
+def stop_mavproxy(child: pexpect.spawn) -> None:
     """Ask MAVProxy to quit and wait for it to go (on a loaded machine it can take longer than
-    pexpect's own terminate grace, which then raises), then close."""
+    pexpect's own terminate grace, which then raises), then close.
+
+    End of input (Ctrl-D) is what quits it: ``exit`` works only with its ``requireexit``
+    setting on and ``quit`` is no command, so sending either left every MAVProxy test waiting
+    out the 60 s below before the kill."""
     if child.isalive():
-        child.sendline(command)
+        child.sendeof()
         with contextlib.suppress(pexpect.TIMEOUT):  # still running: close(force=True) kills it
             child.expect(pexpect.EOF, timeout=60)
     child.close(force=True)

@@ -119,7 +119,7 @@ def test_do_land_start_from_pymavlink_and_mavproxy_land(sitl_factory, tmp_path):
         child.sendline("land")
         child.expect("Got COMMAND_ACK: DO_LAND_START: ACCEPTED", timeout=30)
     finally:
-        stop_mavproxy(child, "quit")
+        stop_mavproxy(child)
     # the vehicle skips the rest of the leg (items 1-2) and flies the landing sequence
     cur = wait_msg(gcs, lambda m: m.seq >= 3, 30, "the landing sequence", ["MISSION_CURRENT"])
     assert cur.seq in (3, 4)

@@ -84,4 +84,4 @@ def test_pyulog_cli_reads_a_mission_flight_ulog(sitl_factory, tmp_path):
         child.sendline("log list")
         child.expect("No logs", timeout=30)
     finally:
-        stop_mavproxy(child, "quit")
+        stop_mavproxy(child)
