@@ -19,7 +19,6 @@ import asyncio
 import os
 import random
 import re
-import socket
 import statistics
 import subprocess
 import sys
@@ -29,20 +28,16 @@ from pathlib import Path
 
 import pexpect
 
+from trirotor_sitl import free_udp_ports
+
 HERE = Path(__file__).resolve().parents[1]
 FINISHED = re.compile(r"Finished downloading \S+ \((\d+) bytes ([\d.]+) seconds.*?(\d+) retries")
-
-
-def _port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _start(repo: Path, work: Path, raw: bytes) -> tuple[subprocess.Popen, int, int]:
     (work / "logs" / "2026-01-01").mkdir(parents=True)
     (work / "logs" / "2026-01-01" / "00_00_00.ulg").write_bytes(raw)
-    gcs, api = _port(), _port()
+    gcs, api = free_udp_ports(2)
     py = repo / ".venv" / "bin" / "python"
     args = [
         str(py if py.exists() else sys.executable),
@@ -94,6 +89,7 @@ def _mavproxy(port: int, work: Path, raw: bytes) -> tuple[float, int]:
 async def _mavsdk(port: int, work: Path, raw: bytes) -> float:
     from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
     from mavsdk.asyncio.plugins.log_files import LogFilesAsync
+    from mavsdk.plugins.log_files import LogFilesResult
 
     m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     await m.__aenter__()
@@ -104,9 +100,12 @@ async def _mavsdk(port: int, work: Path, raw: bytes) -> float:
         entries = await logs.get_entries()
         target = work / "mavsdk.bin"
         t0 = time.monotonic()
-        async for _result, _progress in logs.download_log_file(entries[0], str(target)):
-            pass
+        last = None
+        async for result, _progress in logs.download_log_file(entries[0], str(target)):
+            last = result  # progress updates; the last one says how the download ended
         wall = time.monotonic() - t0
+        if last != LogFilesResult.SUCCESS:
+            raise RuntimeError(f"MAVSDK's download ended with {last}")
         if target.read_bytes() != raw:
             raise RuntimeError("MAVSDK's download differs from the vehicle's file")
         return wall
